@@ -1,0 +1,154 @@
+"""Micro-benchmarks of finemotion's hot calls beside the bare Pinocchio calls they need.
+
+Timing lives here, never in the tests. ``finemotion bench`` prints the table;
+``finemotion bench --json`` prints the same numbers as JSON.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from finemotion.dynamics import slotine_li_regressor
+from finemotion.robot import Robot, paper_arm
+
+__all__ = ["BENCH_ROBOTS", "load_bench_robot", "run_benchmarks", "time_call", "time_pair"]
+
+BENCH_ROBOTS = ("paper_arm", "ur5", "panda")
+
+
+def load_bench_robot(name: str) -> Robot:
+    """The robot named in a benchmark table: ``paper_arm`` or an example-robot-data name."""
+    return paper_arm() if name == "paper_arm" else Robot.from_example(name)
+
+
+def _calls_per_repeat(fn: Callable[[], object], min_time: float) -> int:
+    number = 1
+    while True:
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        if time.perf_counter() - start >= min_time:
+            return number
+        number *= 2
+
+
+def _per_call(fn: Callable[[], object], number: int) -> float:
+    start = time.perf_counter()
+    for _ in range(number):
+        fn()
+    return (time.perf_counter() - start) / number
+
+
+def time_call(fn: Callable[[], object], *, min_time: float = 0.05, repeat: int = 5) -> float:
+    """Best-of-``repeat`` time of one call of ``fn`` [us], each repeat lasting >= ``min_time`` s."""
+    number = _calls_per_repeat(fn, min_time)
+    return min(_per_call(fn, number) for _ in range(repeat)) * 1e6
+
+
+def time_pair(
+    ours: Callable[[], object],
+    bare: Callable[[], object],
+    *,
+    min_time: float = 0.05,
+    repeat: int = 7,
+) -> dict[str, float]:
+    """Time ``ours`` against ``bare``, interleaved so that both see the same machine load.
+
+    Returns:
+        ``us`` and ``pinocchio_us`` (best of ``repeat``, per call [us]) and their ``ratio``.
+    """
+    n_ours = _calls_per_repeat(ours, min_time / 2)
+    n_bare = _calls_per_repeat(bare, min_time / 2)
+    best_ours = best_bare = float("inf")
+    for _ in range(repeat):
+        best_ours = min(best_ours, _per_call(ours, n_ours))
+        best_bare = min(best_bare, _per_call(bare, n_bare))
+    return {"us": best_ours * 1e6, "pinocchio_us": best_bare * 1e6, "ratio": best_ours / best_bare}
+
+
+def _robot_benchmarks(robot: Robot, rng: np.random.Generator, min_time: float) -> dict[str, Any]:
+    model = robot.model
+    data = model.createData()
+    q = robot.random_configuration(rng)
+    v, a, v_r, a_r = (rng.standard_normal(robot.nv) for _ in range(4))
+    zero = np.zeros(robot.nv)
+    v_plus, v_minus = v + v_r, v - v_r
+    regressor = pin.computeJointTorqueRegressor
+
+    def bare_regressor() -> None:
+        regressor(model, data, q, v, a)
+
+    def bare_three_regressors() -> None:
+        regressor(model, data, q, v_plus, zero)
+        regressor(model, data, q, v_minus, zero)
+        regressor(model, data, q, zero, a_r)
+
+    def bare_crba() -> None:
+        pin.crba(model, data, q)
+
+    return {
+        "regressor": time_pair(lambda: robot.regressor(q, v, a), bare_regressor, min_time=min_time),
+        "slotine_li_regressor": time_pair(
+            lambda: robot.slotine_li_regressor(q, v, v_r, a_r),
+            bare_three_regressors,
+            min_time=min_time,
+        ),
+        "slotine_li_regressor_kernel": time_pair(
+            lambda: slotine_li_regressor(model, data, q, v, v_r, a_r),
+            bare_three_regressors,
+            min_time=min_time,
+        ),
+        "mass_matrix": time_pair(lambda: robot.mass_matrix(q), bare_crba, min_time=min_time),
+    }
+
+
+def run_benchmarks(
+    robots: tuple[str, ...] = BENCH_ROBOTS, *, min_time: float = 0.05, seed: int = 0
+) -> dict[str, Any]:
+    """Run every benchmark and return the nested dict that ``--json`` prints.
+
+    Each entry holds ``us`` (finemotion's call), ``pinocchio_us`` (the bare Pinocchio
+    calls it needs: one ``computeJointTorqueRegressor`` for ``regressor``, three for
+    ``slotine_li_regressor`` — DESIGN §3's polarization — and one ``crba`` for
+    ``mass_matrix``) and their ``ratio``. ``slotine_li_regressor`` is the checked
+    ``Robot`` method; ``slotine_li_regressor_kernel`` is
+    :func:`finemotion.slotine_li_regressor` on a model and data, without argument
+    checks, as a control loop calls it.
+    """
+    rng = np.random.default_rng(seed)
+    results: dict[str, Any] = {
+        "python": platform.python_version(),
+        "pinocchio": pin.__version__,
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+        "robots": {},
+    }
+    for name in robots:
+        results["robots"][name] = _robot_benchmarks(load_bench_robot(name), rng, min_time)
+    return results
+
+
+def format_table(results: dict[str, Any]) -> str:
+    """The benchmark results as a plain-text table."""
+    lines = [
+        f"python {results['python']}, pinocchio {results['pinocchio']}, numpy {results['numpy']}",
+        f"{'robot':<10} {'call':<28} {'finemotion [us]':>16} {'pinocchio [us]':>15} {'ratio':>7}",
+    ]
+    for robot, calls in results["robots"].items():
+        for call, entry in calls.items():
+            lines.append(
+                f"{robot:<10} {call:<28} {entry['us']:>16.2f} {entry['pinocchio_us']:>15.2f} "
+                f"{entry['ratio']:>7.2f}"
+            )
+    lines.append(
+        "pinocchio [us]: the bare calls each needs (regressor: 1 computeJointTorqueRegressor; "
+        "slotine_li_regressor: the 3 of DESIGN §3; mass_matrix: 1 crba). "
+        "_kernel: finemotion.slotine_li_regressor(model, data, ...) without argument checks."
+    )
+    return "\n".join(lines)

@@ -1,0 +1,115 @@
+"""The ``finemotion`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from finemotion.errors import FinemotionError
+from finemotion.robot import Robot, paper_arm
+
+
+def _load(args: argparse.Namespace) -> Robot:
+    if args.urdf is not None:
+        if args.tool_frame is None:
+            raise FinemotionError("--urdf needs --tool-frame (the frame that carries the tool)")
+        return Robot.from_urdf(args.urdf, args.tool_frame)
+    if args.robot == "paper_arm":
+        return paper_arm()
+    return Robot.from_example(args.robot, tool_frame=args.tool_frame)
+
+
+def _info(args: argparse.Namespace) -> int:
+    robot = _load(args)
+    lower, upper = robot.position_limits
+    out = {
+        "name": robot.name,
+        "urdf": str(robot.urdf_path),
+        "nq": robot.nq,
+        "nv": robot.nv,
+        "joints": list(robot.joint_names),
+        "frames": list(robot.frame_names),
+        "tool_frame": robot.tool_frame,
+        "masses_kg": robot.masses,
+        "total_mass_kg": robot.total_mass,
+        "damping": robot.damping.tolist(),
+        "num_parameters": robot.num_parameters,
+        "base_parameters": robot.base_parameters().count,
+        "locked_joints": robot.locked_joints,
+    }
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"robot          {robot.name}  ({robot.urdf_path})")
+    print(f"dof            nq = {robot.nq}, nv = {robot.nv}")
+    print(
+        "joints         "
+        + ", ".join(
+            f"{n} [{lo:.3g}, {hi:.3g}]"
+            for n, lo, hi in zip(robot.joint_names, lower, upper, strict=False)
+        )
+    )
+    print(f"frames         {', '.join(robot.frame_names)}")
+    print(f"tool frame     {robot.tool_frame}  offset {robot.tool_offset.tolist()} m")
+    print("masses         " + ", ".join(f"{n}: {m:.4g} kg" for n, m in robot.masses.items()))
+    print(f"total mass     {robot.total_mass:.4g} kg")
+    print(f"damping B0     {robot.damping.tolist()} N m s/rad")
+    print(
+        f"parameters     p = {robot.num_parameters} (10 per body + {robot.nv} viscous), "
+        f"{out['base_parameters']} identifiable"
+    )
+    if robot.locked_joints:
+        print(f"locked joints  {robot.locked_joints}")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from finemotion.bench import BENCH_ROBOTS, format_table, run_benchmarks
+
+    robots = tuple(args.robots) if args.robots else BENCH_ROBOTS
+    results = run_benchmarks(robots, min_time=args.min_time)
+    print(json.dumps(results, indent=2) if args.json else format_table(results))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``finemotion`` command."""
+    parser = argparse.ArgumentParser(
+        prog="finemotion",
+        description="Adaptive control of robot arms executing fine motion tasks.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    info = sub.add_parser(
+        "info", help="load an arm and print its joints, frames, masses, parameters"
+    )
+    info.add_argument(
+        "--robot", default="paper_arm", help="paper_arm (default) or an example-robot-data name"
+    )
+    info.add_argument("--urdf", default=None, help="a URDF file instead of --robot")
+    info.add_argument("--tool-frame", default=None, help="the frame carrying the tool")
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(run=_info)
+
+    bench = sub.add_parser("bench", help="time the hot calls beside the bare Pinocchio calls")
+    bench.add_argument("--json", action="store_true", help="print JSON")
+    bench.add_argument("--robots", nargs="+", default=None, help="paper_arm, ur5, panda, ...")
+    bench.add_argument("--min-time", type=float, default=0.05, help="seconds per timing repeat")
+    bench.set_defaults(run=_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``finemotion`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except FinemotionError as e:
+        print(f"finemotion: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

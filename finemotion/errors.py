@@ -1,0 +1,153 @@
+"""Exceptions and warnings of finemotion.
+
+Every error derives from :class:`FinemotionError`; each subclass names one cause.
+The message holds the bad value and the valid options, and the exception keeps
+the values that caused it as attributes, so that a caller can act on them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+__all__ = [
+    "ConfigError",
+    "FinemotionError",
+    "FinemotionWarning",
+    "FloatingBaseError",
+    "FrameNotFoundError",
+    "InvalidArrayError",
+    "ModelLoadError",
+    "URDFNotFoundError",
+    "URDFParseError",
+    "UnknownRobotError",
+]
+
+
+def _listing(options: Iterable[str], limit: int = 60) -> str:
+    names = list(options)
+    shown = ", ".join(names[:limit])
+    if len(names) > limit:
+        shown += f", ... ({len(names) - limit} more)"
+    return shown
+
+
+class FinemotionError(Exception):
+    """Base class of every error raised by finemotion."""
+
+
+class FinemotionWarning(UserWarning):
+    """Base class of every warning issued by finemotion."""
+
+
+class ConfigError(FinemotionError, ValueError):
+    """A configuration value or argument is invalid.
+
+    Attributes:
+        name: the name of the offending argument or key.
+        value: the value that was given.
+    """
+
+    def __init__(self, message: str, *, name: str | None = None, value: object = None) -> None:
+        super().__init__(message)
+        self.name = name
+        self.value = value
+
+
+class InvalidArrayError(ConfigError):
+    """An array has the wrong shape or holds non-finite values.
+
+    Attributes:
+        name: the argument's name.
+        value: the array that was given.
+        expected_shape: the shape that was expected.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        name: str,
+        value: object,
+        expected_shape: tuple[int, ...],
+    ) -> None:
+        super().__init__(message, name=name, value=value)
+        self.expected_shape = expected_shape
+
+
+class ModelLoadError(FinemotionError):
+    """A robot model could not be loaded."""
+
+
+class URDFNotFoundError(ModelLoadError, FileNotFoundError):
+    """The URDF file does not exist.
+
+    Attributes:
+        path: the path that was given.
+    """
+
+    def __init__(self, path: str) -> None:
+        super().__init__(f"URDF file not found: '{path}' (give the path of an existing .urdf file)")
+        self.path = path
+
+
+class URDFParseError(ModelLoadError):
+    """The URDF file exists but could not be parsed.
+
+    Attributes:
+        path: the file.
+        reason: what the parser said.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"could not parse URDF '{path}': {reason}")
+        self.path = path
+        self.reason = reason
+
+
+class FloatingBaseError(ModelLoadError):
+    """The model has a floating (free-flyer or planar) base, which finemotion refuses.
+
+    Attributes:
+        source: where the model came from (file or example name).
+        joint: the name of the floating root joint.
+    """
+
+    def __init__(self, source: str, joint: str, kind: str) -> None:
+        super().__init__(
+            f"'{source}' has a floating base (root joint '{joint}' of type {kind}); "
+            "finemotion supports fixed-base arms only: give a URDF whose root link is fixed "
+            "to the world, or one of the fixed-base example robots"
+        )
+        self.source = source
+        self.joint = joint
+
+
+class UnknownRobotError(ModelLoadError, LookupError):
+    """An example-robot-data name that does not exist.
+
+    Attributes:
+        name: the name given.
+        available: the valid names.
+    """
+
+    def __init__(self, name: str, available: Sequence[str]) -> None:
+        super().__init__(
+            f"unknown example robot '{name}'; the example-robot-data names are: "
+            f"{_listing(sorted(available), limit=200)}"
+        )
+        self.name = name
+        self.available = tuple(available)
+
+
+class FrameNotFoundError(FinemotionError, LookupError):
+    """A frame name that the model does not have.
+
+    Attributes:
+        frame: the name given.
+        available: the frames of the model.
+    """
+
+    def __init__(self, frame: str, available: Sequence[str]) -> None:
+        super().__init__(f"frame '{frame}' not found; frames are: {_listing(available, limit=200)}")
+        self.frame = frame
+        self.available = tuple(available)

@@ -1,0 +1,80 @@
+"""The command line: ``finemotion info`` and ``finemotion bench``, in-process and installed."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from finemotion.cli import main
+
+
+def test_info_prints_the_paper_arm(capsys):
+    assert main(["info"]) == 0
+    out = capsys.readouterr().out
+    assert "planar_2dof" in out
+    assert "joint1 [-3.14, 3.14], joint2 [-3.14, 3.14]" in out
+    assert "joint1: 10 kg, joint2: 7 kg" in out
+    assert "p = 22 (10 per body + 2 viscous), 8 identifiable" in out
+    assert "tool" in out
+
+
+def test_info_json_for_an_example_robot(capsys):
+    assert main(["info", "--robot", "panda", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["nq"] == 7
+    assert info["num_parameters"] == 77
+    assert info["tool_frame"] == "panda_hand_tcp"
+    assert sorted(info["locked_joints"]) == ["panda_finger_joint1", "panda_finger_joint2"]
+    assert info["total_mass_kg"] == pytest.approx(sum(info["masses_kg"].values()))
+
+
+def test_info_errors_name_the_options(capsys):
+    assert main(["info", "--robot", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown example robot 'nope'" in err
+    assert "ur5" in err
+    assert main(["info", "--urdf", "missing.urdf"]) == 2
+    assert "--tool-frame" in capsys.readouterr().err
+
+
+def test_bench_json_reports_every_call_beside_pinocchio(capsys):
+    assert main(["bench", "--json", "--robots", "paper_arm", "--min-time", "0.002"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    calls = results["robots"]["paper_arm"]
+    assert set(calls) == {
+        "regressor",
+        "slotine_li_regressor",
+        "slotine_li_regressor_kernel",
+        "mass_matrix",
+    }
+    for entry in calls.values():
+        assert entry["us"] > 0.0
+        assert entry["pinocchio_us"] > 0.0
+        assert entry["ratio"] == pytest.approx(entry["us"] / entry["pinocchio_us"])
+
+
+def test_bench_table(capsys):
+    assert main(["bench", "--robots", "ur5", "--min-time", "0.002"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = [line.split() for line in lines if line.startswith("ur5")]
+    assert [row[1] for row in rows] == [
+        "regressor",
+        "slotine_li_regressor",
+        "slotine_li_regressor_kernel",
+        "mass_matrix",
+    ]
+    for row in rows:
+        assert float(row[4]) == pytest.approx(float(row[2]) / float(row[3]), rel=0.02)
+
+
+def test_console_script_is_installed():
+    beside_python = Path(sys.executable).with_name("finemotion")
+    exe = str(beside_python) if beside_python.exists() else shutil.which("finemotion")
+    assert exe is not None, "the finemotion console script is missing: pip install -e ."
+    done = subprocess.run([exe, "info", "--json"], capture_output=True, text=True, check=True)
+    assert json.loads(done.stdout)["joints"] == ["joint1", "joint2"]

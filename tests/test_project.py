@@ -1,0 +1,147 @@
+"""The project itself: README commands, CI script, packaging, lint and types."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from helpers import REPO
+
+README = (REPO / "README.md").read_text()
+
+
+def _block_after(marker: str) -> list[str]:
+    match = re.search(rf"<!-- {marker} -->\s*```bash\n(.*?)```", README, re.S)
+    assert match is not None, f"README has no bash block after <!-- {marker} -->"
+    return [line for line in match.group(1).splitlines() if line.strip()]
+
+
+def test_readme_gives_exactly_two_setup_commands():
+    main, tests = _block_after("main-command"), _block_after("test-command")
+    assert len(main) == 1
+    assert len(tests) == 1
+    assert "finemotion info" in main[0]
+    assert "pytest" in tests[0]
+    section = README.split("## Set up on a fresh machine")[1].split("\n## ")[0]
+    assert section.count("```bash") == 2
+
+
+def test_ci_runs_the_readme_test_command_in_a_fresh_venv():
+    script = (REPO / ".ci" / "run").read_text()
+    assert "test-command" in script
+    assert "python3 -m venv" in script
+    assert "-eq 5" in script
+    extracted = subprocess.run(
+        [
+            "awk",
+            "/<!-- test-command -->/{found=1; next} found && /^```bash/{grab=1; next} "
+            "grab && /^```/{exit} grab{print}",
+            str(REPO / "README.md"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    assert extracted == _block_after("test-command")[0]
+
+
+def test_paper_urdf_is_the_packaged_one():
+    top = REPO / "urdf" / "planar_2dof.urdf"
+    packaged = REPO / "finemotion" / "urdf" / "planar_2dof.urdf"
+    assert top.read_bytes() == packaged.read_bytes()
+
+
+@pytest.mark.slow
+def test_wheel_ships_the_paper_arm_and_loads_it_when_installed(tmp_path):
+    wheel_dir = tmp_path / "wheel"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheel_dir), str(REPO)],
+        check=True,
+        capture_output=True,
+    )
+    (wheel,) = wheel_dir.glob("finemotion-*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        names = archive.namelist()
+    assert "finemotion/urdf/planar_2dof.urdf" in names
+    assert any(name.endswith("entry_points.txt") for name in names)
+    target = tmp_path / "site"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "-q",
+            "--target",
+            str(target),
+            str(wheel),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    code = (
+        "import finemotion, pathlib; arm = finemotion.paper_arm(); "
+        "print(pathlib.Path(finemotion.__file__).parent); print(arm.urdf_path); "
+        "print(arm.total_mass)"
+    )
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
+        cwd=tmp_path,
+    )
+    package_dir, urdf, mass = done.stdout.split()
+    assert Path(package_dir) == target / "finemotion"
+    assert Path(urdf).is_relative_to(target)
+    assert float(mass) == 17.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["ruff", "check", "finemotion", "tests"],
+        ["ruff", "format", "--check", "finemotion", "tests"],
+        ["mypy"],
+    ],
+    ids=["ruff-check", "ruff-format", "mypy"],
+)
+def test_lint_and_types_are_clean(command):
+    done = subprocess.run(
+        [sys.executable, "-m", *command], cwd=REPO, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_importing_starts_nothing_and_reads_no_environment():
+    code = (
+        "import os, sys, socket\n"
+        "seen = []\n"
+        "class Env(dict):\n"
+        "    def __getitem__(self, k):\n"
+        "        seen.append(k); return super().__getitem__(k)\n"
+        "    def get(self, k, d=None):\n"
+        "        seen.append(k); return super().get(k, d)\n"
+        "opened = []\n"
+        "real = socket.socket\n"
+        "class S(real):\n"
+        "    def __init__(self, *a, **k):\n"
+        "        opened.append(a); super().__init__(*a, **k)\n"
+        "socket.socket = S\n"
+        "import finemotion\n"
+        "print(len(opened))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "0"
+    source = "\n".join(p.read_text() for p in (REPO / "finemotion").rglob("*.py"))
+    assert "os.environ" not in source
+    assert "getenv" not in source

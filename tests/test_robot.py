@@ -1,0 +1,444 @@
+"""Loading, kinematics of the tool point, parameter edits and URDF round trips."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import PAPER_URDF, load, random_state
+
+import finemotion as fm
+
+# ---------------------------------------------------------------- loading
+
+
+def test_paper_arm_from_package_data_equals_bundled_urdf(paper, rng):
+    packaged = fm.paper_arm()
+    assert packaged.urdf_path.name == "planar_2dof.urdf"
+    q, v, a, _, _ = random_state(paper, rng)
+    np.testing.assert_array_equal(packaged.parameters, paper.parameters)
+    np.testing.assert_allclose(packaged.inverse_dynamics(q, v, a), paper.inverse_dynamics(q, v, a))
+
+
+def test_paper_arm_damping_is_settable():
+    arm = fm.paper_arm(damping=0.5)
+    np.testing.assert_array_equal(arm.damping, [0.5, 0.5])
+    np.testing.assert_array_equal(fm.paper_arm(damping=[0.1, 0.2]).damping, [0.1, 0.2])
+
+
+def test_ur5_default_tool_frame_and_facts(ur5):
+    assert ur5.tool_frame == "tool0"
+    assert ur5.nq == ur5.nv == 6
+    assert ur5.joint_names[0] == "shoulder_pan_joint"
+    lower, upper = ur5.position_limits
+    assert lower.shape == upper.shape == (6,)
+    assert np.all(lower < upper)
+    assert ur5.torque_limits.tolist() == [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
+    assert ur5.velocity_limits.shape == (6,)
+    assert ur5.num_parameters == 66
+
+
+def test_panda_is_reduced_to_seven_arm_joints(panda):
+    import example_robot_data
+
+    full = example_robot_data.load("panda").model
+    assert full.nq == 9
+    assert panda.nq == panda.nv == 7
+    assert all("finger" not in name for name in panda.joint_names)
+    assert set(panda.locked_joints) == {"panda_finger_joint1", "panda_finger_joint2"}
+    assert panda.tool_frame == "panda_hand_tcp"
+    # The fingers' masses are merged into the hand's body, not lost.
+    full_mass = sum(full.inertias[j].mass for j in range(1, full.njoints))
+    assert panda.total_mass == pytest.approx(full_mass, rel=1e-12)
+    assert panda.reference_configuration.shape == (7,)
+    assert panda.reference_configuration[3] == pytest.approx(-2.35619)
+
+
+def test_model_property_is_a_copy(paper):
+    model = paper.model
+    model.inertias[1] = pin.Inertia.Random()
+    assert paper.masses["joint1"] == 10.0
+
+
+def test_from_urdf_with_locked_joint(rng):
+    arm = fm.Robot.from_urdf(PAPER_URDF, "tool", locked_joints={"joint2": 0.5})
+    assert arm.nq == 1
+    assert arm.total_mass == pytest.approx(17.0)
+    q1 = 0.3
+    expected = [np.cos(q1) + 0.8 * np.cos(q1 + 0.5), 0.0, np.sin(q1) + 0.8 * np.sin(q1 + 0.5)]
+    np.testing.assert_allclose(arm.tool_position([q1]), expected, atol=1e-14)
+
+
+# ---------------------------------------------------------------- tool-point kinematics
+
+
+@pytest.fixture(scope="module", params=["paper_arm", "ur5", "panda"])
+def offset_robot(request):
+    """Each robot with a tool offset, so that the offset path is exercised too."""
+    robot = load(request.param)
+    return fm.Robot.from_urdf(
+        robot.urdf_path,
+        robot.tool_frame,
+        tool_offset=(0.03, -0.02, 0.1),
+        locked_joints=robot.locked_joints,
+    )
+
+
+def test_tool_offset_is_expressed_in_the_tool_frame(offset_robot, rng):
+    plain = fm.Robot.from_urdf(
+        offset_robot.urdf_path, offset_robot.tool_frame, locked_joints=offset_robot.locked_joints
+    )
+    model = plain.model
+    data = model.createData()
+    q = offset_robot.random_configuration(rng)
+    pin.framesForwardKinematics(model, data, q)
+    placement = data.oMf[model.getFrameId(plain.tool_frame)]
+    expected = placement.translation + placement.rotation @ np.array([0.03, -0.02, 0.1])
+    np.testing.assert_allclose(offset_robot.tool_position(q), expected, atol=1e-14)
+
+
+def test_tool_jacobian_by_finite_differences(offset_robot, rng):
+    model = offset_robot.model
+    h = 1e-6
+    for _ in range(5):
+        q = offset_robot.random_configuration(rng)
+        J = offset_robot.tool_jacobian(q)
+        assert J.shape == (3, offset_robot.nv)
+        fd = np.column_stack(
+            [
+                (
+                    offset_robot.tool_position(pin.integrate(model, q, h * e))
+                    - offset_robot.tool_position(pin.integrate(model, q, -h * e))
+                )
+                / (2 * h)
+                for e in np.eye(offset_robot.nv)
+            ]
+        )
+        np.testing.assert_allclose(J, fd, atol=1e-8)
+
+
+def test_tool_velocity_and_drift_acceleration_by_finite_differences(offset_robot, rng):
+    model = offset_robot.model
+    h = 1e-4
+    for _ in range(5):
+        q = offset_robot.random_configuration(rng)
+        v = rng.standard_normal(offset_robot.nv)
+        np.testing.assert_allclose(
+            offset_robot.tool_velocity(q, v), offset_robot.tool_jacobian(q) @ v, atol=1e-12
+        )
+        # Along q(t) = q + t v the joint acceleration is zero: x'' is the drift.
+        x = [offset_robot.tool_position(pin.integrate(model, q, s * h * v)) for s in (-1, 0, 1)]
+        fd = (x[2] - 2 * x[1] + x[0]) / h**2
+        np.testing.assert_allclose(offset_robot.tool_drift_acceleration(q, v), fd, atol=1e-6)
+
+
+def test_tool_jacobian_derivative_by_finite_differences(offset_robot, rng):
+    model = offset_robot.model
+    h = 1e-6
+    q = offset_robot.random_configuration(rng)
+    v = rng.standard_normal(offset_robot.nv)
+    fd = (
+        offset_robot.tool_jacobian(pin.integrate(model, q, h * v))
+        - offset_robot.tool_jacobian(pin.integrate(model, q, -h * v))
+    ) / (2 * h)
+    dJ = offset_robot.tool_jacobian_derivative(q, v)
+    np.testing.assert_allclose(dJ, fd, atol=1e-8)
+    np.testing.assert_allclose(dJ @ v, offset_robot.tool_drift_acceleration(q, v), atol=1e-12)
+
+
+# ---------------------------------------------------------------- parameters
+
+
+def test_with_parameters_round_trips(robot, rng):
+    again = robot.with_parameters(robot.parameters)
+    np.testing.assert_array_equal(again.parameters, robot.parameters)
+    q, v, a, _, _ = random_state(robot, rng)
+    np.testing.assert_allclose(again.inverse_dynamics(q, v, a), robot.inverse_dynamics(q, v, a))
+    assert again is not robot
+    assert again.tool_frame == robot.tool_frame
+
+
+def test_with_parameters_changes_the_dynamics(paper, rng):
+    theta = paper.parameters
+    theta[10] = 9.0  # mass of body 2; its first moment m c stays, so c moves
+    changed = paper.with_parameters(theta)
+    assert changed.masses["joint2"] == 9.0
+    q, v, a, _, _ = random_state(paper, rng)
+    np.testing.assert_allclose(
+        changed.inverse_dynamics(q, v, a), paper.regressor(q, v, a) @ theta, atol=1e-10
+    )
+
+
+def test_perturbed_scales_masses_and_inertias(robot, rng):
+    wrong = robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    p = robot.num_parameters - robot.nv
+    np.testing.assert_allclose(wrong.parameters[:p], 0.9 * robot.parameters[:p], rtol=1e-12)
+    np.testing.assert_array_equal(wrong.parameters[p:], robot.parameters[p:])
+    assert wrong.total_mass == pytest.approx(0.9 * robot.total_mass)
+    q, v, a, _, _ = random_state(robot, rng)
+    Y = robot.regressor(q, v, a)
+    np.testing.assert_allclose(Y @ wrong.parameters, wrong.inverse_dynamics(q, v, a), atol=1e-9)
+
+
+def test_perturbed_mass_only_keeps_centres_of_mass_and_rotational_inertia(paper):
+    heavier = paper.perturbed(mass_scale=1.3)
+    model, original = heavier.model, paper.model
+    for j in (1, 2):
+        np.testing.assert_allclose(model.inertias[j].lever, original.inertias[j].lever)
+        np.testing.assert_allclose(model.inertias[j].inertia, original.inertias[j].inertia)
+        assert model.inertias[j].mass == pytest.approx(1.3 * original.inertias[j].mass)
+    lighter_inertia = paper.perturbed(inertia_scale=0.5).model
+    assert lighter_inertia.inertias[2].inertia[1, 1] == pytest.approx(0.05)
+    assert lighter_inertia.inertias[2].mass == pytest.approx(7.0)
+
+
+def test_perturbed_noise_is_reproducible_and_physical(ur5):
+    a = ur5.perturbed(relative_noise=0.2, rng=np.random.default_rng(1))
+    b = ur5.perturbed(relative_noise=0.2, rng=np.random.default_rng(1))
+    c = ur5.perturbed(relative_noise=0.2, rng=np.random.default_rng(2))
+    np.testing.assert_array_equal(a.parameters, b.parameters)
+    assert np.abs(a.parameters - c.parameters).max() > 1e-3
+    assert np.abs(a.parameters - ur5.parameters).max() > 1e-3
+    model = a.model
+    for j in range(1, model.njoints):
+        assert model.inertias[j].mass > 0
+        assert np.linalg.eigvalsh(model.inertias[j].inertia)[0] > -1e-15
+
+
+def test_with_payload_adds_mass_at_the_tool(paper, rng):
+    camera = paper.with_payload(0.5, com=(0.02, 0.0, 0.0))
+    assert camera.total_mass == pytest.approx(17.5)
+    assert camera.masses["joint2"] == pytest.approx(7.5)
+    # Centre of mass of body 2: the weighted mean of link 2's (0.57) and the camera's (0.82).
+    lever = camera.model.inertias[2].lever
+    np.testing.assert_allclose(lever, [(7 * 0.57 + 0.5 * 0.82) / 7.5, 0.0, 0.0], atol=1e-14)
+    # Gravity torque grows by m g d cos(q1 + q2) on both joints (d along link 2 from joint 2).
+    for _ in range(10):
+        q = rng.uniform(-np.pi, np.pi, 2)
+        extra = camera.gravity(q) - paper.gravity(q)
+        c1, c12 = np.cos(q[0]), np.cos(q[0] + q[1])
+        expected = [0.5 * 9.81 * (1.0 * c1 + 0.82 * c12), 0.5 * 9.81 * 0.82 * c12]
+        np.testing.assert_allclose(extra, expected, atol=1e-12)
+    # The regressor predicts the new torques with the new parameters.
+    q, v, a, _, _ = random_state(paper, rng)
+    np.testing.assert_allclose(
+        paper.regressor(q, v, a) @ camera.parameters, camera.inverse_dynamics(q, v, a), atol=1e-10
+    )
+    assert "payload" in camera.frame_names
+    assert camera.payloads[0].inertia.mass == 0.5
+
+
+def test_with_payload_rotational_inertia(paper):
+    disk = paper.with_payload(1.0, inertia=np.diag([0.01, 0.02, 0.03]))
+    point = paper.with_payload(1.0)
+    model_disk, model_point = disk.model, point.model
+    difference = model_disk.inertias[2].inertia - model_point.inertias[2].inertia
+    np.testing.assert_allclose(difference, np.diag([0.01, 0.02, 0.03]), atol=1e-14)
+
+
+@pytest.mark.parametrize("name", ["paper_arm", "ur5", "panda"])
+def test_to_urdf_reloads_to_the_same_dynamics(name, tmp_path, rng):
+    robot = load(name).perturbed(mass_scale=0.9, inertia_scale=0.8).with_damping(0.25)
+    robot = robot.with_payload(0.8, com=(0.0, 0.01, 0.05), inertia=np.diag([1e-3, 2e-3, 3e-3]))
+    path = robot.to_urdf(tmp_path / f"{name}.urdf")
+    again = fm.Robot.from_urdf(path, robot.tool_frame)
+    assert again.nq == robot.nq
+    assert again.joint_names == robot.joint_names
+    for _ in range(10):
+        q, v, _, _, _ = random_state(robot, rng)
+        np.testing.assert_allclose(again.mass_matrix(q), robot.mass_matrix(q), atol=1e-10)
+        np.testing.assert_allclose(
+            again.coriolis_matrix(q, v), robot.coriolis_matrix(q, v), atol=1e-10
+        )
+        np.testing.assert_allclose(again.gravity(q), robot.gravity(q), atol=1e-10)
+        np.testing.assert_allclose(again.tool_position(q), robot.tool_position(q), atol=1e-12)
+    np.testing.assert_allclose(again.damping, robot.damping)
+    np.testing.assert_allclose(again.parameters, robot.parameters, atol=1e-10)
+    # The payload is a link of its own in the file, so a diff shows it.
+    tree = ET.parse(path)
+    payload = tree.find("./link[@name='payload']/inertial/mass")
+    assert payload is not None
+    # perturbed() came before with_payload(), so the payload keeps its 0.8 kg.
+    assert float(payload.get("value")) == pytest.approx(0.8)
+
+
+def test_to_urdf_of_paper_arm_is_a_small_diff(paper, tmp_path):
+    path = paper.with_payload(0.5).to_urdf(tmp_path / "arm.urdf")
+    tree = ET.parse(path)
+    masses = {
+        link.get("name"): float(link.find("inertial/mass").get("value"))
+        for link in tree.findall("link")
+        if link.find("inertial") is not None
+    }
+    assert masses == {"link1": 10.0, "link2": 7.0, "payload": 0.5}
+
+
+# ---------------------------------------------------------------- errors
+
+
+def test_missing_urdf(tmp_path):
+    missing = tmp_path / "nope.urdf"
+    with pytest.raises(fm.URDFNotFoundError, match=r"nope\.urdf") as info:
+        fm.Robot.from_urdf(missing, "tool")
+    assert isinstance(info.value, FileNotFoundError)
+    assert info.value.path == str(missing)
+
+
+def test_malformed_urdf_says_what_the_parser_said(tmp_path):
+    no_limits = tmp_path / "no_limits.urdf"
+    no_limits.write_text(
+        '<robot name="x"><link name="a"/><link name="b"/>'
+        '<joint name="j" type="revolute"><parent link="a"/><child link="b"/></joint></robot>'
+    )
+    with pytest.raises(fm.URDFParseError, match="does not specify limits") as info:
+        fm.Robot.from_urdf(no_limits, "b")
+    assert info.value.path == str(no_limits)
+    broken = tmp_path / "broken.urdf"
+    broken.write_text('<robot name="x"><link name="a"/>')
+    with pytest.raises(fm.URDFParseError, match="XML_ERROR"):
+        fm.Robot.from_urdf(broken, "a")
+
+
+def test_unknown_tool_frame_lists_the_frames():
+    with pytest.raises(fm.FrameNotFoundError, match=r"frames are: .*link2.*tool") as info:
+        fm.Robot.from_urdf(PAPER_URDF, "camera")
+    assert info.value.frame == "camera"
+    assert "tool" in info.value.available
+
+
+def test_unknown_example_lists_the_names():
+    with pytest.raises(fm.UnknownRobotError, match=r"ur5.*") as info:
+        fm.Robot.from_example("ur55")
+    assert "panda" in info.value.available
+    assert "ur5" in str(info.value)
+
+
+def test_floating_base_example_is_refused():
+    with pytest.raises(fm.FloatingBaseError, match=r"anymal.*floating base"):
+        fm.Robot.from_example("anymal")
+
+
+def test_floating_base_urdf_is_refused(tmp_path):
+    path = tmp_path / "floating.urdf"
+    inertial = (
+        '<inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+    path.write_text(
+        f'<robot name="f"><link name="world"/><link name="body">{inertial}</link>'
+        '<joint name="free" type="floating"><parent link="world"/><child link="body"/>'
+        "</joint></robot>"
+    )
+    with pytest.raises(fm.FloatingBaseError, match=r"'free'.*free-flyer") as info:
+        fm.Robot.from_urdf(path, "body")
+    assert info.value.joint == "free"
+
+
+@pytest.mark.parametrize(
+    ("method", "args", "bad"),
+    [
+        ("mass_matrix", ([0.1, 0.2, 0.3],), "q"),
+        ("gravity", ([np.nan, 0.0],), "q"),
+        ("coriolis_matrix", ([0.0, 0.0], [1.0]), "v"),
+        ("inverse_dynamics", ([0.0, 0.0], [0.0, 0.0], [np.inf, 0.0]), "a"),
+        ("forward_dynamics", ([0.0, 0.0], [0.0, 0.0], "xy"), "tau"),
+        ("tool_position", ([[0.0, 0.0]],), "q"),
+        ("tool_velocity", ([0.0, 0.0], [np.nan, 1.0]), "v"),
+        ("regressor", ([np.nan, 0.0], [0.0, 0.0], [0.0, 0.0]), "q"),
+        ("regressor", ([0.0, 0.0], [0.0, np.nan], [0.0, 0.0]), "v"),
+        ("regressor", ([0.0, 0.0], [0.0, 0.0], [np.inf, 0.0]), "a"),
+        ("regressor", ([0.0, 0.0], [0.0, 0.0], [0.0]), "a"),
+        ("slotine_li_regressor", ([0.0, 0.0], [0.0, 0.0], [0.0, np.inf], [0.0, 0.0]), "v_r"),
+        ("slotine_li_regressor", ([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [np.nan, 0.0]), "a_r"),
+        ("slotine_li_regressor", ([0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0], [0.0, 0.0]), "v"),
+    ],
+)
+def test_bad_arrays_raise_invalid_array_error(paper, method, args, bad):
+    with pytest.raises(fm.InvalidArrayError, match=bad) as info:
+        getattr(paper, method)(*args)
+    assert info.value.name == bad
+    assert isinstance(info.value, fm.ConfigError)
+
+
+@pytest.mark.parametrize("index", range(7))
+def test_non_finite_configuration_entries_are_caught_by_the_regressors(panda, index):
+    q = panda.reference_configuration.copy()
+    q[index] = np.nan
+    zero = np.zeros(7)
+    with pytest.raises(fm.InvalidArrayError, match="q must be finite"):
+        panda.regressor(q, zero, zero)
+    with pytest.raises(fm.InvalidArrayError, match="q must be finite"):
+        panda.slotine_li_regressor(q, zero, zero, zero)
+    with pytest.raises(fm.InvalidArrayError, match="q must be finite"):
+        panda.mass_matrix(q)
+
+
+def test_huge_but_finite_inputs_overflow_with_a_clear_error(paper):
+    with pytest.raises(fm.InvalidArrayError, match="overflowed"):
+        paper.regressor([0.0, 0.0], [1e200, 0.0], [0.0, 0.0])
+
+
+def test_bad_parameter_edits(paper):
+    theta = paper.parameters
+    with pytest.raises(fm.InvalidArrayError, match=r"theta must have shape \(22,\)"):
+        paper.with_parameters(theta[:-1])
+    negative_mass = theta.copy()
+    negative_mass[10] = -1.0
+    with pytest.raises(fm.ConfigError, match=r"joint2\.m.*> 0"):
+        paper.with_parameters(negative_mass)
+    negative_damping = theta.copy()
+    negative_damping[-1] = -0.1
+    with pytest.raises(fm.ConfigError, match=r"joint2\.b.*>= 0"):
+        paper.with_parameters(negative_damping)
+    with pytest.raises(fm.ConfigError, match="mass_scale must be finite and > 0"):
+        paper.perturbed(mass_scale=0.0)
+    with pytest.raises(fm.ConfigError, match="inertia_scale"):
+        paper.perturbed(inertia_scale=float("nan"))
+    with pytest.raises(fm.ConfigError, match="relative_noise must be finite and >= 0"):
+        paper.perturbed(relative_noise=-0.1)
+    with pytest.raises(fm.InvalidArrayError, match="damping"):
+        paper.with_damping([1.0, 2.0, 3.0])
+    with pytest.raises(fm.ConfigError, match="n_samples"):
+        paper.base_parameters(n_samples=0)
+
+
+def test_bad_payloads(paper):
+    with pytest.raises(fm.ConfigError, match="mass must be finite and > 0"):
+        paper.with_payload(0.0)
+    with pytest.raises(fm.ConfigError, match="symmetric positive semi-definite"):
+        paper.with_payload(1.0, inertia=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]])
+    with pytest.raises(fm.ConfigError, match="symmetric positive semi-definite"):
+        paper.with_payload(1.0, inertia=np.diag([1.0, -1.0, 1.0]))
+    with pytest.raises(fm.FrameNotFoundError, match="frame 'flange' not found"):
+        paper.with_payload(1.0, frame="flange")
+    with pytest.raises(fm.ConfigError, match="'link2' is already a frame"):
+        paper.with_payload(1.0, name="link2")
+    with pytest.raises(fm.ConfigError, match="fixed to the world"):
+        paper.with_payload(1.0, frame="base_link")
+    with pytest.raises(fm.InvalidArrayError, match=r"com must have shape \(3,\)"):
+        paper.with_payload(1.0, com=(0.0, 0.0))
+
+
+def test_to_urdf_refuses_a_body_lighter_than_its_payload(paper, tmp_path):
+    heavy = paper.with_payload(5.0)
+    theta = heavy.parameters
+    theta[10] = 1.0  # body 2 now weighs less than the 5 kg payload it carries
+    with pytest.raises(fm.ConfigError, match=r"joint2.*positive mass"):
+        heavy.with_parameters(theta).to_urdf(tmp_path / "x.urdf")
+
+
+def test_bad_locked_joints_and_offsets():
+    with pytest.raises(fm.ConfigError, match=r"cannot lock joint\(s\) \['elbow'\].*joint1"):
+        fm.Robot.from_urdf(PAPER_URDF, "tool", locked_joints={"elbow": 0.0})
+    with pytest.raises(fm.InvalidArrayError, match="tool_offset"):
+        fm.Robot.from_urdf(PAPER_URDF, "tool", tool_offset=(0.0, 1.0))
+
+
+def test_every_error_is_a_finemotion_error():
+    for name in fm.__all__:
+        obj = getattr(fm, name)
+        if isinstance(obj, type) and issubclass(obj, Exception) and not issubclass(obj, Warning):
+            assert issubclass(obj, fm.FinemotionError), name
+    assert issubclass(fm.FinemotionWarning, UserWarning)

@@ -1,0 +1,1 @@
+../finemotion/urdf/planar_2dof.urdf
