@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -37,6 +38,7 @@ def _info(args: argparse.Namespace) -> int:
         "damping": robot.damping.tolist(),
         "num_parameters": robot.num_parameters,
         "base_parameters": robot.base_parameters().count,
+        "base_parameters_rigid_body": robot.base_parameters(include_damping=False).count,
         "locked_joints": robot.locked_joints,
     }
     if args.json:
@@ -58,7 +60,8 @@ def _info(args: argparse.Namespace) -> int:
     print(f"damping B0     {robot.damping.tolist()} N m s/rad")
     print(
         f"parameters     p = {robot.num_parameters} (10 per body + {robot.nv} viscous), "
-        f"{out['base_parameters']} identifiable"
+        f"{out['base_parameters']} identifiable "
+        f"({out['base_parameters_rigid_body']} rigid-body + {robot.nv} viscous)"
     )
     if robot.locked_joints:
         print(f"locked joints  {robot.locked_joints}")
@@ -109,6 +112,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FinemotionError as e:
         print(f"finemotion: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader (e.g. `| head`) closed the pipe: stop quietly, like other Unix tools.
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - replaces the closed stream
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,7 +19,7 @@ def test_info_prints_the_paper_arm(capsys):
     assert "planar_2dof" in out
     assert "joint1 [-3.14, 3.14], joint2 [-3.14, 3.14]" in out
     assert "joint1: 10 kg, joint2: 7 kg" in out
-    assert "p = 22 (10 per body + 2 viscous), 8 identifiable" in out
+    assert "p = 22 (10 per body + 2 viscous), 8 identifiable (6 rigid-body + 2 viscous)" in out
     assert "tool" in out
 
 
@@ -28,6 +28,7 @@ def test_info_json_for_an_example_robot(capsys):
     info = json.loads(capsys.readouterr().out)
     assert info["nq"] == 7
     assert info["num_parameters"] == 77
+    assert info["base_parameters"] == info["base_parameters_rigid_body"] + 7
     assert info["tool_frame"] == "panda_hand_tcp"
     assert sorted(info["locked_joints"]) == ["panda_finger_joint1", "panda_finger_joint2"]
     assert info["total_mass_kg"] == pytest.approx(sum(info["masses_kg"].values()))
