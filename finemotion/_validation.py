@@ -7,13 +7,14 @@ reaches it from a public function passes through here first.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from finemotion.errors import ConfigError, InvalidArrayError
 
-FloatArray = NDArray[np.float64]
+FloatArray = NDArray[np.floating[Any]]
 
 
 def _as_vector(x: ArrayLike, size: int, name: str) -> FloatArray:

@@ -15,8 +15,13 @@ __all__ = [
     "FinemotionWarning",
     "FloatingBaseError",
     "FrameNotFoundError",
+    "IKError",
     "InvalidArrayError",
     "ModelLoadError",
+    "NumericalDerivativeWarning",
+    "ProjectionError",
+    "SingularConstraintError",
+    "SurfaceSingularityError",
     "URDFNotFoundError",
     "URDFParseError",
     "UnknownRobotError",
@@ -151,3 +156,82 @@ class FrameNotFoundError(FinemotionError, LookupError):
         super().__init__(f"frame '{frame}' not found; frames are: {_listing(available, limit=200)}")
         self.frame = frame
         self.available = tuple(available)
+
+
+class NumericalDerivativeWarning(FinemotionWarning):
+    """A derivative is computed by finite differences because none was given."""
+
+
+class SurfaceSingularityError(FinemotionError):
+    """A surface's gradient is undefined at the point (e.g. a sphere's centre).
+
+    Attributes:
+        surface: the surface.
+        x: the point [m].
+    """
+
+    def __init__(self, surface: object, x: Iterable[float], reason: str) -> None:
+        point = [float(c) for c in x]
+        super().__init__(f"{surface!r} has no gradient at x = {point}: {reason}")
+        self.surface = surface
+        self.x = x
+
+
+class SingularConstraintError(FinemotionError):
+    """The joint-space decomposition is singular: ``J2`` is (near) singular.
+
+    Attributes:
+        q: the configuration.
+        condition_number: ``|J_phi| |J2^-1|`` there (``inf`` if singular).
+        threshold: the largest value allowed.
+        partition: the q2 joints.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        q: object,
+        condition_number: float,
+        threshold: float,
+        partition: tuple[int, ...] | None,
+    ) -> None:
+        super().__init__(message)
+        self.q = q
+        self.condition_number = condition_number
+        self.threshold = threshold
+        self.partition = partition
+
+
+class ProjectionError(FinemotionError):
+    """A configuration could not be projected onto the growth surface.
+
+    Attributes:
+        q: the last iterate.
+        residual: ``|phi(q)|`` there [m].
+    """
+
+    def __init__(self, message: str, *, q: object, residual: float) -> None:
+        super().__init__(message)
+        self.q = q
+        self.residual = residual
+
+
+class IKError(FinemotionError):
+    """Inverse kinematics failed along a path.
+
+    Attributes:
+        time: the path time where it failed [s].
+        residual: the Cartesian error left [m].
+        reason: ``'unreachable'``, ``'singular'`` or ``'joint limit'``.
+        q: the last iterate.
+    """
+
+    def __init__(
+        self, message: str, *, time: float, residual: float, reason: str, q: object
+    ) -> None:
+        super().__init__(message)
+        self.time = time
+        self.residual = residual
+        self.reason = reason
+        self.q = q

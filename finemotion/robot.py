@@ -697,10 +697,30 @@ class Robot:
 
         return write_urdf(self, Path(path))
 
+    # ------------------------------------------------------------------ configuration space
+
+    def integrate(self, q: ArrayLike, dq: ArrayLike) -> FloatArray:
+        """``q (+) dq``: the configuration reached from ``q`` along the tangent vector ``dq``.
+
+        Equal to ``q + dq`` for revolute and prismatic joints; exact on continuous joints
+        (``nq != nv``). Shapes (nq,), (nv,) -> (nq,).
+        """
+        q, dq = self._q(q), self._v(dq, "dq")
+        return pin.integrate(self._model, q, dq)
+
+    def difference(self, q0: ArrayLike, q1: ArrayLike) -> FloatArray:
+        """``q1 (-) q0``: the tangent vector that takes ``q0`` to ``q1``, shape (nv,)."""
+        q0, q1 = check.vector(q0, self.nq, "q0"), check.vector(q1, self.nq, "q1")
+        return pin.difference(self._model, q0, q1)
+
     # Internal accessors for sibling modules (never for users).
     @property
     def _pin(self) -> tuple[pin.Model, pin.Data]:
         return self._model, self._data
+
+    @property
+    def _tool_frame_id(self) -> int:
+        return int(self._tool_id)
 
 
 def _last_body_frame(model: pin.Model) -> str:

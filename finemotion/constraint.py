@@ -1,0 +1,455 @@
+"""The holonomic constraint ``phi(q) = Theta(p(q)) - delta`` and the joint-space decomposition.
+
+Paper §2–3, DESIGN §2 and §4. The growth surface is ``Theta(x) = delta`` at clearance
+``delta`` in front of the object (``Theta = 0``). With ``J_phi = [J1 J2]`` split into the
+``n - m`` position-controlled joints ``q1`` and the ``m`` joints ``q2``:
+
+- ``Omega = -J2^{-1} J1`` (eq. 12–13), ``Q = P^T [I; Omega]`` (eq. 14), so ``J_phi Q = 0``
+  and on the manifold ``v = Q v1``;
+- ``Qdot = P^T [0; -J2^{-1} Jdot_phi Q]``, with
+  ``Jdot_phi = (Hess(Theta) xdot)^T J_p + dTheta/dx . Jdot_p``;
+- ``phi_dd = J_phi qdd + gamma`` with ``gamma = dTheta/dx . a0 + xdot^T Hess(Theta) xdot``.
+
+``P`` is the permutation that puts the ``q2`` joints last; finemotion never builds it and
+writes the ``q1`` and ``q2`` rows of ``Q`` in place instead.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from finemotion import _validation as check
+from finemotion._validation import FloatArray
+from finemotion.errors import ConfigError, ProjectionError, SingularConstraintError
+from finemotion.robot import Robot
+from finemotion.surfaces.surface import Surface
+
+__all__ = ["DEFAULT_MAX_CONDITION", "Constraint", "ConstraintState"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+DEFAULT_MAX_CONDITION = 1e6
+"""Largest ``|J_phi| |J2^{-1}|`` before the decomposition counts as singular."""
+
+
+@dataclass(frozen=True)
+class ConstraintState:
+    """Everything about the constraint at one state ``(q, v)``, from one kinematics pass.
+
+    Attributes:
+        x: tool point, shape (3,) [m].
+        xdot: tool point velocity, shape (3,) [m/s].
+        phi: ``phi(q)``, shape (m,) [m].
+        phi_dot: ``J_phi v``, shape (m,) [m/s].
+        J_phi: shape (m, nv).
+        gamma: drift, ``phi_dd = J_phi qdd + gamma``, shape (m,) [m/s^2].
+        Jdot_phi: shape (m, nv).
+        J_p: the tool point's Jacobian, shape (3, nv).
+        Omega: shape (m, nv - m).
+        Q: shape (nv, nv - m).
+        Qdot: shape (nv, nv - m).
+        condition_number: ``|J_phi| |J2^{-1}|``.
+    """
+
+    x: FloatArray
+    xdot: FloatArray
+    phi: FloatArray
+    phi_dot: FloatArray
+    J_phi: FloatArray
+    gamma: FloatArray
+    Jdot_phi: FloatArray
+    J_p: FloatArray
+    Omega: FloatArray
+    Q: FloatArray
+    Qdot: FloatArray
+    condition_number: float
+
+
+class Constraint:
+    """A robot's tool point held on a growth surface: ``phi(q) = Theta(p(q)) - delta = 0``.
+
+    Args:
+        robot: the arm; the constraint keeps its own copy of the (kinematic) model, so
+            the same constraint serves a plant and a controller whose inertias differ.
+        surface: the object's surface ``Theta``.
+        clearance: ``delta >= 0``, the distance of the growth surface from the object [m].
+        partition: the ``m`` joints of ``q2`` (names or velocity indices); ``None`` lets
+            :meth:`choose_partition` pick them, or the first configuration seen.
+        max_condition: the largest ``|J_phi| |J2^{-1}|`` accepted; beyond it
+            :class:`SingularConstraintError` is raised.
+
+    Raises:
+        ConfigError: a negative clearance, a surface with ``m >= nv``, a bad partition.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        surface: Surface,
+        clearance: float,
+        *,
+        partition: Sequence[str | int] | None = None,
+        max_condition: float = DEFAULT_MAX_CONDITION,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise ConfigError(f"robot must be a finemotion.Robot, got {robot!r}", name="robot")
+        if not isinstance(surface, Surface):
+            raise ConfigError(
+                f"surface must be a finemotion Surface, got {surface!r}", name="surface"
+            )
+        self._robot = robot
+        self._surface = surface
+        self._delta = check.positive(clearance, "clearance", allow_zero=True)
+        self._max_condition = check.positive(max_condition, "max_condition")
+        self._model = robot.model
+        self._data = self._model.createData()
+        self._frame = robot._tool_frame_id
+        self._m = surface.dim
+        self._nv = robot.nv
+        if self._m >= self._nv:
+            raise ConfigError(
+                f"a surface with m = {self._m} constraints needs an arm with more than "
+                f"{self._m} joints; {robot.name} has nv = {self._nv}",
+                name="surface",
+                value=surface,
+            )
+        self._partition: tuple[int, ...] | None = None
+        if partition is not None:
+            self._set_partition(self._resolve(partition))
+
+    # ------------------------------------------------------------------ facts
+
+    @property
+    def robot(self) -> Robot:
+        """The arm the constraint was built for."""
+        return self._robot
+
+    @property
+    def surface(self) -> Surface:
+        """The object's surface."""
+        return self._surface
+
+    @property
+    def delta(self) -> float:
+        """The clearance ``delta`` of the growth surface [m]."""
+        return self._delta
+
+    @property
+    def dim(self) -> int:
+        """``m``, the number of scalar constraints."""
+        return self._m
+
+    @property
+    def max_condition(self) -> float:
+        """Threshold on ``|J_phi| |J2^{-1}|`` beyond which the decomposition is singular."""
+        return self._max_condition
+
+    @property
+    def partition(self) -> tuple[int, ...] | None:
+        """Velocity indices of the ``q2`` joints, or ``None`` until chosen."""
+        return self._partition
+
+    @property
+    def q1_indices(self) -> tuple[int, ...]:
+        """Velocity indices of the ``n - m`` position-controlled joints ``q1``."""
+        partition = self._require_partition(None)
+        return tuple(i for i in range(self._nv) if i not in partition)
+
+    @property
+    def q2_indices(self) -> tuple[int, ...]:
+        """Velocity indices of the ``m`` joints ``q2`` (same as :attr:`partition`)."""
+        return self._require_partition(None)
+
+    def __repr__(self) -> str:
+        return (
+            f"Constraint(robot={self._robot.name!r}, surface={self._surface!r}, "
+            f"clearance={self._delta}, partition={self._partition})"
+        )
+
+    # ------------------------------------------------------------------ partition
+
+    def _resolve(self, partition: Sequence[str | int]) -> tuple[int, ...]:
+        names = self._robot.joint_names
+        indices = []
+        for item in partition:
+            if isinstance(item, str):
+                if item not in names:
+                    raise ConfigError(
+                        f"partition joint '{item}' is not a joint; joints are {list(names)}",
+                        name="partition",
+                        value=item,
+                    )
+                joint = self._model.joints[self._model.getJointId(item)]
+                if joint.nv != 1:
+                    raise ConfigError(
+                        f"partition joint '{item}' has {joint.nv} velocities; name its indices",
+                        name="partition",
+                        value=item,
+                    )
+                indices.append(int(joint.idx_v))
+            elif isinstance(item, (int, np.integer)) and 0 <= int(item) < self._nv:
+                indices.append(int(item))
+            else:
+                raise ConfigError(
+                    f"partition entry {item!r} must be a joint name or a velocity index in "
+                    f"0..{self._nv - 1}",
+                    name="partition",
+                    value=item,
+                )
+        if len(indices) != self._m or len(set(indices)) != self._m:
+            raise ConfigError(
+                f"the partition needs {self._m} distinct joints (m = {self._m}), "
+                f"got {list(partition)}",
+                name="partition",
+                value=partition,
+            )
+        return tuple(sorted(indices))
+
+    def _set_partition(self, partition: tuple[int, ...]) -> None:
+        self._partition = partition
+        self._q2 = np.array(partition)
+        self._q1 = np.array([i for i in range(self._nv) if i not in partition])
+        self._eye1 = np.arange(self._nv - self._m)
+
+    def _require_partition(self, q: FloatArray | None) -> tuple[int, ...]:
+        if self._partition is None:
+            if q is None:
+                raise ConfigError(
+                    "no partition yet: call choose_partition(configurations), name one, or "
+                    "evaluate Q at a configuration first",
+                    name="partition",
+                )
+            return self.choose_partition([q])
+        return self._partition
+
+    def partition_conditions(
+        self, configurations: Iterable[ArrayLike]
+    ) -> dict[tuple[int, ...], float]:
+        """Each candidate ``q2`` set and its worst ``|J_phi| |J2^{-1}|`` on the configurations."""
+        qs = [check.vector(q, self._robot.nq, "configuration") for q in configurations]
+        if not qs:
+            raise ConfigError("give at least one configuration", name="configurations")
+        jacobians = [self._jacobian(q) for q in qs]
+        worst = {}
+        for combo in itertools.combinations(range(self._nv), self._m):
+            worst[combo] = max(_condition(J, list(combo)) for J in jacobians)
+        return worst
+
+    def choose_partition(self, configurations: Iterable[ArrayLike]) -> tuple[int, ...]:
+        """Fix the partition: the ``m`` joints whose ``J2`` is best conditioned over the
+        configurations (the smallest worst-case ``|J_phi| |J2^{-1}|``).
+
+        If the partition is already set, it is kept and returned; a run never switches
+        partition.
+
+        Raises:
+            SingularConstraintError: every candidate is singular at some configuration.
+        """
+        configurations = list(configurations)
+        if self._partition is not None:
+            return self._partition
+        worst = self.partition_conditions(configurations)
+        best = min(worst, key=lambda combo: worst[combo])
+        if not worst[best] <= self._max_condition:
+            raise SingularConstraintError(
+                f"every choice of q2 joints is singular somewhere on the configurations given "
+                f"(best worst-case |J_phi||J2^-1| = {worst[best]:.3g} > {self._max_condition:.3g})",
+                q=configurations[0],
+                condition_number=worst[best],
+                threshold=self._max_condition,
+                partition=None,
+            )
+        self._set_partition(best)
+        return best
+
+    # ------------------------------------------------------------------ kinematics
+
+    def _position(self, q: FloatArray) -> FloatArray:
+        pin.forwardKinematics(self._model, self._data, q)
+        return pin.updateFramePlacement(self._model, self._data, self._frame).translation
+
+    def _jacobian(self, q: FloatArray) -> FloatArray:
+        x = self._position(q)
+        J_p = pin.computeFrameJacobian(self._model, self._data, q, self._frame, _LWA)[:3]
+        return self._surface.evaluate(x)[1] @ J_p
+
+    def _second_order(
+        self, q: FloatArray, v: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """x, xdot, J_p, Jdot_p and the surface's value, gradient, Hessians at (q, v)."""
+        model, data = self._model, self._data
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        x = pin.updateFramePlacement(model, data, self._frame).translation
+        J_p = pin.getFrameJacobian(model, data, self._frame, _LWA)[:3]
+        dJ_p = pin.getFrameJacobianTimeVariation(model, data, self._frame, _LWA)[:3]
+        theta, G, H = self._surface.evaluate(x)
+        return x, J_p @ v, J_p, dJ_p, theta, G, H
+
+    def phi(self, q: ArrayLike) -> FloatArray:
+        """``phi(q) = Theta(p(q)) - delta``, shape (m,) [m] (eq. 1)."""
+        q = check.vector(q, self._robot.nq, "q")
+        return self._surface.evaluate(self._position(q))[0] - self._delta
+
+    def clearance(self, q: ArrayLike) -> FloatArray:
+        """Signed distance from the tool point to the real object's surface, shape (m,) [m]."""
+        q = check.vector(q, self._robot.nq, "q")
+        return self._surface.clearance(self._position(q).copy())
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """``J_phi = dTheta/dx J_p``, shape (m, nv) (eq. 3)."""
+        return self._jacobian(check.vector(q, self._robot.nq, "q"))
+
+    def drift(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
+        """``gamma`` with ``phi_dd = J_phi qdd + gamma``, shape (m,) [m/s^2]."""
+        q, v = self._state(q, v)
+        _, xdot, _, dJ_p, _, G, H = self._second_order(q, v)
+        return G @ (dJ_p @ v) + (H @ xdot) @ xdot
+
+    def jacobian_derivative(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
+        """``Jdot_phi = (Hess(Theta) xdot)^T J_p + dTheta/dx Jdot_p``, shape (m, nv)."""
+        q, v = self._state(q, v)
+        _, xdot, J_p, dJ_p, _, G, H = self._second_order(q, v)
+        return (H @ xdot) @ J_p + G @ dJ_p
+
+    def condition_number(self, q: ArrayLike) -> float:
+        """``|J_phi|_2 |J2^{-1}|_2`` (``inf`` when ``J2`` is singular).
+
+        It is ``cond(J2)`` scaled by how much of ``J_phi`` lies in ``J2`` (for ``m = 1``,
+        ``|J_phi| / |J2|``), so it also flags a ``J2`` that is well conditioned but tiny.
+        """
+        q = check.vector(q, self._robot.nq, "q")
+        J = self._jacobian(q)
+        return _condition(J, list(self._require_partition(q)))
+
+    def Omega(self, q: ArrayLike) -> FloatArray:
+        """``Omega = -J2^{-1} J1``, shape (m, nv - m) (eq. 13)."""
+        q = check.vector(q, self._robot.nq, "q")
+        return self._omega(q, self._jacobian(q))
+
+    def Q(self, q: ArrayLike) -> FloatArray:
+        """``Q = P^T [I; Omega]``, shape (nv, nv - m), with ``J_phi Q = 0`` (eq. 14)."""
+        q = check.vector(q, self._robot.nq, "q")
+        return self._q_matrix(self._omega(q, self._jacobian(q)))
+
+    def Qdot(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
+        """``dQ/dt = P^T [0; -J2^{-1} Jdot_phi Q]``, shape (nv, nv - m)."""
+        return self.evaluate(q, v).Qdot
+
+    def evaluate(self, q: ArrayLike, v: ArrayLike) -> ConstraintState:
+        """Every constraint quantity at ``(q, v)`` from one kinematics pass.
+
+        Raises:
+            SingularConstraintError: ``J2`` is near singular at ``q``.
+        """
+        q, v = self._state(q, v)
+        x, xdot, J_p, dJ_p, theta, G, H = self._second_order(q, v)
+        HX = H @ xdot
+        J_phi = G @ J_p
+        Jdot_phi = HX @ J_p + G @ dJ_p
+        partition = self._require_partition(q)
+        condition = _condition(J_phi, list(partition))
+        Omega = self._omega_from(J_phi, condition, q)
+        Q = self._q_matrix(Omega)
+        Qdot = np.zeros_like(Q)
+        J2 = J_phi[:, self._q2]
+        Qdot[self._q2, :] = -np.linalg.solve(J2, Jdot_phi @ Q)
+        return ConstraintState(
+            x=x.copy(),
+            xdot=xdot,
+            phi=theta - self._delta,
+            phi_dot=J_phi @ v,
+            J_phi=J_phi,
+            gamma=G @ (dJ_p @ v) + HX @ xdot,
+            Jdot_phi=Jdot_phi,
+            J_p=np.array(J_p),
+            Omega=Omega,
+            Q=Q,
+            Qdot=Qdot,
+            condition_number=condition,
+        )
+
+    def _state(self, q: ArrayLike, v: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        return check.vector(q, self._robot.nq, "q"), check.vector(v, self._nv, "v")
+
+    def _omega(self, q: FloatArray, J_phi: FloatArray) -> FloatArray:
+        partition = self._require_partition(q)
+        return self._omega_from(J_phi, _condition(J_phi, list(partition)), q)
+
+    def _omega_from(self, J_phi: FloatArray, condition: float, q: FloatArray) -> FloatArray:
+        if not condition <= self._max_condition:
+            raise SingularConstraintError(
+                f"J2 is near singular at q = {q.tolist()}: |J_phi||J2^-1| = {condition:.3g} "
+                f"exceeds {self._max_condition:.3g} for q2 joints {self._partition}",
+                q=q.copy(),
+                condition_number=condition,
+                threshold=self._max_condition,
+                partition=self._partition,
+            )
+        Omega: FloatArray = np.linalg.solve(J_phi[:, self._q2], -J_phi[:, self._q1])
+        return Omega
+
+    def _q_matrix(self, Omega: FloatArray) -> FloatArray:
+        Q = np.zeros((self._nv, self._nv - self._m))
+        Q[self._q1, self._eye1] = 1.0
+        Q[self._q2, :] = Omega
+        return Q
+
+    # ------------------------------------------------------------------ projection
+
+    def project(
+        self, q: ArrayLike, *, tolerance: float = 1e-12, max_iterations: int = 50
+    ) -> FloatArray:
+        """The nearest configuration on the growth surface: Gauss–Newton on ``phi`` with
+        the minimal joint motion ``dq = -J_phi^T (J_phi J_phi^T)^{-1} phi`` per step.
+
+        Args:
+            q: the start, shape (nq,).
+            tolerance: stop when ``max |phi| <= tolerance`` [m].
+            max_iterations: give up after this many steps.
+
+        Raises:
+            ProjectionError: no convergence, or ``J_phi`` lost rank on the way.
+        """
+        q_k = check.vector(q, self._robot.nq, "q").copy()
+        residual = math.inf
+        for _ in range(max_iterations):
+            phi = self._surface.evaluate(self._position(q_k))[0] - self._delta
+            residual = float(np.abs(phi).max())
+            if residual <= tolerance:
+                return q_k
+            J = self._jacobian(q_k)
+            JJt = J @ J.T
+            if np.linalg.cond(JJt) > 1e12:
+                raise ProjectionError(
+                    f"J_phi lost rank while projecting onto the growth surface (|phi| = "
+                    f"{residual:.3g} m) at q = {q_k.tolist()}",
+                    q=q_k,
+                    residual=residual,
+                )
+            q_k = pin.integrate(self._model, q_k, -J.T @ np.linalg.solve(JJt, phi))
+        raise ProjectionError(
+            f"no convergence onto the growth surface in {max_iterations} steps "
+            f"(|phi| = {residual:.3g} m > {tolerance:g} m) at q = {q_k.tolist()}",
+            q=q_k,
+            residual=residual,
+        )
+
+
+def _condition(J_phi: FloatArray, q2: list[int]) -> float:
+    J2 = J_phi[:, q2]
+    if J2.shape[0] == 1:
+        smallest = abs(float(J2[0, 0]))
+        largest = float(np.sqrt(J_phi[0] @ J_phi[0]))
+    else:
+        smallest = float(np.linalg.svd(J2, compute_uv=False)[-1])
+        largest = float(np.linalg.norm(J_phi, 2))
+    if smallest <= 1e-300:
+        return math.inf
+    return largest / smallest

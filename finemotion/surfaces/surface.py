@@ -1,0 +1,63 @@
+"""The base of every surface: ``Theta: R^3 -> R^m`` with its derivatives (paper §2)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from finemotion import _validation as check
+from finemotion._validation import FloatArray
+
+__all__ = ["Surface"]
+
+
+class Surface(ABC):
+    """A smooth (C^2) description of an object's surface in Cartesian space.
+
+    ``Theta(x) > 0`` in free space, ``= 0`` on the object's surface, ``< 0`` inside it
+    (DESIGN §2); ``m`` components describe an intersection (``m = 2``: a line,
+    ``m = 3``: a point). The growth surface at clearance ``delta`` is
+    ``Theta(x) = delta``.
+
+    Subclasses implement :meth:`evaluate`, which returns the value, gradient and
+    Hessians together; the public methods check ``x`` and split the result.
+    """
+
+    @property
+    @abstractmethod
+    def dim(self) -> int:
+        """``m``, the number of scalar constraints."""
+
+    @abstractmethod
+    def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Value (m,), gradient (m, 3) and Hessians (m, 3, 3) at ``x`` (no argument checks).
+
+        This is the hot-path entry used by :class:`~finemotion.Constraint`.
+        """
+
+    def value(self, x: ArrayLike) -> FloatArray:
+        """``Theta(x)``, shape (m,) [m for signed distances].
+
+        Args:
+            x: a Cartesian point, shape (3,) [m].
+        """
+        return self.evaluate(check.vector(x, 3, "x"))[0]
+
+    def gradient(self, x: ArrayLike) -> FloatArray:
+        """``dTheta/dx``, shape (m, 3)."""
+        return self.evaluate(check.vector(x, 3, "x"))[1]
+
+    def hessian(self, x: ArrayLike) -> FloatArray:
+        """``d^2 Theta/dx^2`` per component, shape (m, 3, 3) [1/m]."""
+        return self.evaluate(check.vector(x, 3, "x"))[2]
+
+    def clearance(self, x: ArrayLike) -> FloatArray:
+        """Signed distance from ``x`` to the object's surface, shape (m,) [m].
+
+        Exact for planes, spheres and cylinders (where ``Theta`` is the signed
+        distance); first order, ``Theta / |grad Theta|``, for other surfaces.
+        """
+        value, gradient, _ = self.evaluate(check.vector(x, 3, "x"))
+        return value / np.linalg.norm(gradient, axis=1)
