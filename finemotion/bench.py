@@ -14,12 +14,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from finemotion._validation import FloatArray
 from finemotion.dynamics import slotine_li_regressor
 from finemotion.robot import Robot, paper_arm
 
 __all__ = ["BENCH_ROBOTS", "load_bench_robot", "run_benchmarks", "time_call", "time_pair"]
 
 BENCH_ROBOTS = ("paper_arm", "ur5", "panda")
+STEP_ROBOTS = ("paper_arm", "ur5", "panda")
 
 
 def load_bench_robot(name: str) -> Robot:
@@ -108,8 +110,104 @@ def _robot_benchmarks(robot: Robot, rng: np.random.Generator, min_time: float) -
     }
 
 
+def _floor_control(controller: Any, q: FloatArray, v: FloatArray) -> Callable[[], None]:
+    """Only the Pinocchio calls one fine-motion control step makes, on the same inputs."""
+    model = controller.model.model
+    data = model.createData()
+    frame = controller.model._tool_frame_id
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    regressor = pin.computeJointTorqueRegressor
+    rows = list(controller.model.parameters[: controller._n10].reshape(-1, 10))
+    inertias = model.inertias
+    from_parameters = pin.Inertia.FromDynamicParameters
+    v1, v2, a = v * 0.5, v * 0.25, v * 0.1
+    tau = np.ones(model.nv)
+    J = np.ones((controller.constraint.dim, model.nv))
+    drift = np.zeros(controller.constraint.dim)
+
+    def calls() -> None:
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacement(model, data, frame)
+        pin.getFrameJacobian(model, data, frame, lwa)
+        pin.getFrameJacobianTimeVariation(model, data, frame, lwa)
+        regressor(model, data, q, v1, a)
+        regressor(model, data, q, v2, a)
+        for j, row in enumerate(rows, start=1):
+            inertias[j] = from_parameters(row)
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, v)
+        pin.forwardDynamics(model, data, tau, J, drift, 0.0)
+
+    return calls
+
+
+def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
+    """µs per control step and per plant step, their Pinocchio floors, and a real-time factor."""
+    from finemotion._scenarios import task_for
+    from finemotion.controllers import FineMotionController
+    from finemotion.plants import FreePlant
+    from finemotion.simulation import _Stepper, simulate
+    from finemotion.stabilizers import SlidingModeStabilizer
+
+    task = task_for(name)
+    belief = task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    kd = [50.0, 10.0] if name == "paper_arm" else 10.0
+    controller = FineMotionController(
+        belief,
+        task.constraint,
+        task.trajectory,
+        Kd=kd,
+        Gamma=5.0 if name == "paper_arm" else 0.5,
+        alpha=10.0,
+        lambda_d=10.0,
+        stabilizer=SlidingModeStabilizer(10.0, 50.0, 10.0, 0.01),
+    )
+    plant = FreePlant(task.robot)
+    t = 1.0
+    controller.prepare([t])
+    s = task.trajectory.evaluate(t)
+    q, v = s.q, s.v + 0.01
+    z = controller.init()
+    stepper = _Stepper(plant, controller, task.robot.nq == task.robot.nv, 1e3)
+    tau = controller.step(t, q, v, z)[0].tau
+    model = task.robot.model
+    data = model.createData()
+    damping = task.robot.damping
+
+    def bare_plant() -> None:
+        for _ in range(4):
+            pin.aba(model, data, q, v, tau - damping)
+
+    control = time_pair(
+        lambda: controller.step(t, q, v, z), _floor_control(controller, q, v), min_time=min_time
+    )
+    plant_step = time_pair(
+        lambda: stepper.rk4_hold(t, q, v, tau, 1e-3), bare_plant, min_time=min_time
+    )
+    step_us = control["us"] + plant_step["us"]
+    floor_us = control["pinocchio_us"] + plant_step["pinocchio_us"]
+    best = float("inf")
+    q0 = task.constraint.project(task.trajectory.evaluate(0.0).q)
+    for _ in range(2):
+        start = time.perf_counter()
+        simulate(plant, controller, duration=3.0, dt=1e-3, q0=q0, control_period=1e-3)
+        best = min(best, time.perf_counter() - start)
+    return {
+        "control_step": control,
+        "plant_step": plant_step,
+        "step_us": step_us,
+        "pinocchio_floor_us": floor_us,
+        "step_ratio": step_us / floor_us,
+        "real_time_factor": 3.0 / best,
+    }
+
+
 def run_benchmarks(
-    robots: tuple[str, ...] = BENCH_ROBOTS, *, min_time: float = 0.05, seed: int = 0
+    robots: tuple[str, ...] = BENCH_ROBOTS,
+    *,
+    min_time: float = 0.05,
+    seed: int = 0,
+    steps: bool = True,
 ) -> dict[str, Any]:
     """Run every benchmark and return the nested dict that ``--json`` prints.
 
@@ -130,7 +228,10 @@ def run_benchmarks(
         "robots": {},
     }
     for name in robots:
-        results["robots"][name] = _robot_benchmarks(load_bench_robot(name), rng, min_time)
+        entry = _robot_benchmarks(load_bench_robot(name), rng, min_time)
+        if name in STEP_ROBOTS and steps:
+            entry.update(_step_benchmarks(name, min_time))
+        results["robots"][name] = entry
     return results
 
 
@@ -140,15 +241,27 @@ def format_table(results: dict[str, Any]) -> str:
         f"python {results['python']}, pinocchio {results['pinocchio']}, numpy {results['numpy']}",
         f"{'robot':<10} {'call':<28} {'finemotion [us]':>16} {'pinocchio [us]':>15} {'ratio':>7}",
     ]
+    steps = []
     for robot, calls in results["robots"].items():
         for call, entry in calls.items():
+            if not isinstance(entry, dict) or "us" not in entry:
+                continue
             lines.append(
                 f"{robot:<10} {call:<28} {entry['us']:>16.2f} {entry['pinocchio_us']:>15.2f} "
                 f"{entry['ratio']:>7.2f}"
             )
+        if "step_us" in calls:
+            steps.append(
+                f"{robot:<10} control+plant step {calls['step_us']:8.2f} us, Pinocchio floor "
+                f"{calls['pinocchio_floor_us']:8.2f} us, ratio {calls['step_ratio']:5.2f}, "
+                f"real-time factor (3 s at 1 kHz sampled) {calls['real_time_factor']:6.1f}"
+            )
+    lines.extend(steps)
     lines.append(
         "pinocchio [us]: the bare calls each needs (regressor: 1 computeJointTorqueRegressor; "
         "slotine_li_regressor: the 3 of DESIGN §3; mass_matrix: 1 crba). "
-        "_kernel: finemotion.slotine_li_regressor(model, data, ...) without argument checks."
+        "_kernel: finemotion.slotine_li_regressor(model, data, ...) without argument checks. "
+        "control_step: FineMotionController.step (sliding mode, adaptation, multiplier from "
+        "theta_hat); plant_step: one RK4 step of FreePlant (4 ABA calls)."
     )
     return "\n".join(lines)

@@ -216,6 +216,10 @@ class Constraint:
         self._partition = partition
         self._q2 = np.array(partition)
         self._q1 = np.array([i for i in range(self._nv) if i not in partition])
+        self._q2_list = list(partition)
+        self._q_zeros = np.zeros((self._nv, self._nv - self._m))
+        self._q_template = self._q_zeros.copy()
+        self._q_template[self._q1, np.arange(self._nv - self._m)] = 1.0
         self._eye1 = np.arange(self._nv - self._m)
 
     def _require_partition(self, q: FloatArray | None) -> tuple[int, ...]:
@@ -283,14 +287,15 @@ class Constraint:
     def _second_order(
         self, q: FloatArray, v: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        """x, xdot, J_p, Jdot_p and the surface's value, gradient, Hessians at (q, v)."""
+        """x, xdot, J_p, Jdot_p and the surface's value, gradient and ``Hess @ xdot`` at (q, v)."""
         model, data = self._model, self._data
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         x = pin.updateFramePlacement(model, data, self._frame).translation
         J_p = pin.getFrameJacobian(model, data, self._frame, _LWA)[:3]
         dJ_p = pin.getFrameJacobianTimeVariation(model, data, self._frame, _LWA)[:3]
-        theta, G, H = self._surface.evaluate(x)
-        return x, J_p @ v, J_p, dJ_p, theta, G, H
+        xdot = J_p @ v
+        theta, G, HX = self._surface.evaluate_rate(x, xdot)
+        return x, xdot, J_p, dJ_p, theta, G, HX
 
     def phi(self, q: ArrayLike) -> FloatArray:
         """``phi(q) = Theta(p(q)) - delta``, shape (m,) [m] (eq. 1)."""
@@ -309,14 +314,14 @@ class Constraint:
     def drift(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """``gamma`` with ``phi_dd = J_phi qdd + gamma``, shape (m,) [m/s^2]."""
         q, v = self._state(q, v)
-        _, xdot, _, dJ_p, _, G, H = self._second_order(q, v)
-        return G @ (dJ_p @ v) + (H @ xdot) @ xdot
+        _, xdot, _, dJ_p, _, G, HX = self._second_order(q, v)
+        return G @ (dJ_p @ v) + HX @ xdot
 
     def jacobian_derivative(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """``Jdot_phi = (Hess(Theta) xdot)^T J_p + dTheta/dx Jdot_p``, shape (m, nv)."""
         q, v = self._state(q, v)
-        _, xdot, J_p, dJ_p, _, G, H = self._second_order(q, v)
-        return (H @ xdot) @ J_p + G @ dJ_p
+        _, _, J_p, dJ_p, _, G, HX = self._second_order(q, v)
+        return HX @ J_p + G @ dJ_p
 
     def condition_number(self, q: ArrayLike) -> float:
         """``|J_phi|_2 |J2^{-1}|_2`` (``inf`` when ``J2`` is singular).
@@ -349,30 +354,121 @@ class Constraint:
             SingularConstraintError: ``J2`` is near singular at ``q``.
         """
         q, v = self._state(q, v)
-        x, xdot, J_p, dJ_p, theta, G, H = self._second_order(q, v)
-        HX = H @ xdot
-        J_phi = G @ J_p
-        Jdot_phi = HX @ J_p + G @ dJ_p
-        partition = self._require_partition(q)
-        condition = _condition(J_phi, list(partition))
-        Omega = self._omega_from(J_phi, condition, q)
-        Q = self._q_matrix(Omega)
-        Qdot = np.zeros_like(Q)
-        J2 = J_phi[:, self._q2]
-        Qdot[self._q2, :] = -np.linalg.solve(J2, Jdot_phi @ Q)
+        self._require_partition(q)
+        x, xdot, J_p, dJ_p, theta, G, HX = self._second_order(q, v)
+        phi, phi_dot, J_phi, gamma, Jdot_phi, Omega, Q, Qdot, condition = self._decompose(
+            q, v, xdot, J_p, dJ_p, theta, G, HX
+        )
         return ConstraintState(
             x=x.copy(),
             xdot=xdot,
-            phi=theta - self._delta,
-            phi_dot=J_phi @ v,
+            phi=phi,
+            phi_dot=phi_dot,
             J_phi=J_phi,
-            gamma=G @ (dJ_p @ v) + HX @ xdot,
+            gamma=gamma,
             Jdot_phi=Jdot_phi,
             J_p=np.array(J_p),
             Omega=Omega,
             Q=Q,
             Qdot=Qdot,
             condition_number=condition,
+        )
+
+    def _jacobians_unchecked(
+        self, q: FloatArray, v: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+        """The hot path of controllers: ``(phi, J_phi, Jdot_phi, condition number)``.
+
+        No argument checks; the partition must be set. ``phi_dot = J_phi v`` and
+        ``gamma = Jdot_phi v``; ``Q`` and ``Qdot`` are never formed: a controller lifts
+        its reference velocity onto the tangent space directly (see
+        :meth:`FineMotionController.step`).
+
+        Raises:
+            SingularConstraintError: the condition number exceeds :attr:`max_condition`.
+        """
+        _, _, J_p, dJ_p, theta, G, HX = self._second_order(q, v)
+        J_phi = G @ J_p
+        Jdot_phi = HX @ J_p + G @ dJ_p
+        if self._m == 1:
+            row = J_phi[0]
+            J2 = float(row[self._q2_list[0]])
+            condition = math.sqrt(row.dot(row)) / abs(J2) if J2 != 0.0 else math.inf
+        else:
+            condition = _condition(J_phi, self._q2_list)
+        if not condition <= self._max_condition:
+            self._omega_from(J_phi, condition, q)  # raises
+        return theta - self._delta, J_phi, Jdot_phi, condition
+
+    def _decompose(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        xdot: FloatArray,
+        J_p: FloatArray,
+        dJ_p: FloatArray,
+        theta: FloatArray,
+        G: FloatArray,
+        HX: FloatArray,
+    ) -> tuple[
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        float,
+    ]:
+        """phi, phi_dot, J_phi, gamma, Jdot_phi, Omega, Q, Qdot and the condition number."""
+        Omega: FloatArray
+        if self._m == 1:
+            # One constraint: rows and scalar divisions (the hot path of m = 1 tasks).
+            g = G[0]
+            row = g @ J_p
+            dot_row = HX[0] @ J_p + g @ dJ_p
+            i2 = self._q2_list[0]
+            J2 = float(row[i2])
+            condition = math.sqrt(row.dot(row)) / abs(J2) if J2 != 0.0 else math.inf
+            J_phi = row[None, :]
+            if not condition <= self._max_condition:
+                self._omega_from(J_phi, condition, q)  # raises
+            inverse = -1.0 / J2
+            Omega = row[self._q1] * inverse
+            Q = self._q_template.copy()
+            Q[i2] = Omega
+            Qdot = self._q_zeros.copy()
+            Qdot[i2] = (dot_row @ Q) * inverse
+            phi = theta - self._delta
+            return (
+                phi,
+                np.array([row.dot(v)]),
+                J_phi,
+                np.array([dot_row.dot(v)]),
+                dot_row[None, :],
+                Omega[None, :],
+                Q,
+                Qdot,
+                condition,
+            )
+        J_phi = G @ J_p
+        Jdot_phi = HX @ J_p + G @ dJ_p
+        condition = _condition(J_phi, self._q2_list)
+        Omega = self._omega_from(J_phi, condition, q)
+        Q = self._q_matrix(Omega)
+        Qdot = np.zeros_like(Q)
+        Qdot[self._q2, :] = np.linalg.solve(J_phi[:, self._q2], -(Jdot_phi @ Q))
+        return (
+            theta - self._delta,
+            J_phi @ v,
+            J_phi,
+            Jdot_phi @ v,  # gamma = dTheta/dx a0 + xdot^T Hess xdot
+            Jdot_phi,
+            Omega,
+            Q,
+            Qdot,
+            condition,
         )
 
     def _state(self, q: ArrayLike, v: ArrayLike) -> tuple[FloatArray, FloatArray]:

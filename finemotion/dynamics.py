@@ -28,6 +28,7 @@ __all__ = [
     "parameter_names",
     "set_model_parameters",
     "slotine_li_regressor",
+    "slotine_li_rigid_body_times_four",
 ]
 
 _INERTIA_PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -116,13 +117,31 @@ def slotine_li_regressor(
         ``Y_r``, shape (nv, p).
     """
     nv = model.nv
+    Y4 = slotine_li_rigid_body_times_four(model, data, q, v, v_r, a_r)
+    out = np.zeros((nv, Y4.shape[1] + nv))
+    np.multiply(Y4, 0.25, out=out[:, :-nv])
+    out[:, -nv:].flat[:: nv + 1] = v_r
+    return out
+
+
+def slotine_li_rigid_body_times_four(
+    model: pin.Model,
+    data: pin.Data,
+    q: FloatArray,
+    v: FloatArray,
+    v_r: FloatArray,
+    a_r: FloatArray,
+) -> FloatArray:
+    """Four times the rigid-body columns of ``Y_r``, the control loops' kernel.
+
+    ``5 Y(q, (v + v_r)/sqrt 5, a_r) - Y(q, v - v_r, a_r)``; the factor 1/4 and the viscous
+    columns ``diag(v_r)`` are applied by the caller, on vectors, which is cheaper than on
+    the matrix.
+    """
     Y = pin.computeJointTorqueRegressor(model, data, q, (v + v_r) * _INV_SQRT5, a_r)
     Y *= 5.0
     Y -= pin.computeJointTorqueRegressor(model, data, q, v - v_r, a_r)
-    out = np.zeros((nv, Y.shape[1] + nv))
-    np.multiply(Y, 0.25, out=out[:, :-nv])
-    out[:, -nv:].flat[:: nv + 1] = v_r
-    return out
+    return Y
 
 
 @dataclass(frozen=True, kw_only=True)

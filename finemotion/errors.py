@@ -16,10 +16,12 @@ __all__ = [
     "FloatingBaseError",
     "FrameNotFoundError",
     "IKError",
+    "IndefiniteModelError",
     "InvalidArrayError",
     "ModelLoadError",
     "NumericalDerivativeWarning",
     "ProjectionError",
+    "SimulationDivergedError",
     "SingularConstraintError",
     "SurfaceSingularityError",
     "URDFNotFoundError",
@@ -235,3 +237,31 @@ class IKError(FinemotionError):
         self.residual = residual
         self.reason = reason
         self.q = q
+
+
+class IndefiniteModelError(FinemotionError):
+    """A controller's model has a mass matrix that is not positive definite.
+
+    Attributes:
+        q: the configuration.
+        pivots: the ``LDL^T`` pivots of the model's mass matrix there.
+    """
+
+    def __init__(self, message: str, *, q: object, pivots: object) -> None:
+        super().__init__(message)
+        self.q = q
+        self.pivots = pivots
+
+
+class SimulationDivergedError(FinemotionError):
+    """A simulation's state became non-finite or ran away.
+
+    Attributes:
+        time: when [s].
+        reason: what was seen.
+    """
+
+    def __init__(self, message: str, *, time: float, reason: str) -> None:
+        super().__init__(message)
+        self.time = time
+        self.reason = reason

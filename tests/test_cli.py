@@ -46,31 +46,42 @@ def test_info_errors_name_the_options(capsys):
 def test_bench_json_reports_every_call_beside_pinocchio(capsys):
     assert main(["bench", "--json", "--robots", "paper_arm", "--min-time", "0.002"]) == 0
     results = json.loads(capsys.readouterr().out)
-    calls = results["robots"]["paper_arm"]
+    entry = results["robots"]["paper_arm"]
+    calls = {k: v for k, v in entry.items() if isinstance(v, dict)}
     assert set(calls) == {
         "regressor",
         "slotine_li_regressor",
         "slotine_li_regressor_kernel",
         "mass_matrix",
+        "control_step",
+        "plant_step",
     }
-    for entry in calls.values():
-        assert entry["us"] > 0.0
-        assert entry["pinocchio_us"] > 0.0
-        assert entry["ratio"] == pytest.approx(entry["us"] / entry["pinocchio_us"])
+    for timing in calls.values():
+        assert timing["us"] > 0.0
+        assert timing["pinocchio_us"] > 0.0
+        assert timing["ratio"] == pytest.approx(timing["us"] / timing["pinocchio_us"])
+    assert entry["step_us"] == pytest.approx(
+        calls["control_step"]["us"] + calls["plant_step"]["us"]
+    )
+    assert entry["step_ratio"] == pytest.approx(entry["step_us"] / entry["pinocchio_floor_us"])
+    assert entry["real_time_factor"] > 0.0
 
 
 def test_bench_table(capsys):
     assert main(["bench", "--robots", "ur5", "--min-time", "0.002"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    rows = [line.split() for line in lines if line.startswith("ur5")]
+    rows = [line.split() for line in lines if line.startswith("ur5") and "real-time" not in line]
     assert [row[1] for row in rows] == [
         "regressor",
         "slotine_li_regressor",
         "slotine_li_regressor_kernel",
         "mass_matrix",
+        "control_step",
+        "plant_step",
     ]
     for row in rows:
         assert float(row[4]) == pytest.approx(float(row[2]) / float(row[3]), rel=0.02)
+    assert any("real-time factor" in line for line in lines)
 
 
 def test_console_script_is_installed():

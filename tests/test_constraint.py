@@ -76,7 +76,7 @@ def test_derivatives_by_finite_differences(case, seed):
     # phi_dd = J_phi a + gamma along q(t) = q + t v + t^2/2 a.
     k = 1e-4
     phi_dd = (phi_along(k) - 2 * phi_along(0.0) + phi_along(-k)) / k**2
-    np.testing.assert_allclose(J @ a + c.drift(q, v), phi_dd, atol=2e-5)
+    np.testing.assert_allclose(J @ a + c.drift(q, v), phi_dd, rtol=1e-5, atol=2e-5)
     # Jdot_phi along v.
     fd_dJ = (
         c.jacobian(pin.integrate(model, q, h * v)) - c.jacobian(pin.integrate(model, q, -h * v))

@@ -183,3 +183,16 @@ def test_project_onto_growth_surface(rng):
             g = surface.gradient(p)[0]
             d = x - p
             assert np.linalg.norm(np.cross(d, g)) < 1e-9 * max(1.0, np.linalg.norm(d))
+
+
+@pytest.mark.parametrize("name", sorted(SURFACES))
+def test_evaluate_rate_is_the_hessian_along_the_velocity(name, rng):
+    surface = SURFACES[name]
+    for _ in range(10):
+        x = rng.uniform(-1, 1, 3) + np.array([0.0, 0.0, 0.9])
+        xdot = rng.standard_normal(3)
+        value, gradient, hessian = surface.evaluate(x)
+        v2, g2, rate = surface.evaluate_rate(x, xdot)
+        np.testing.assert_allclose(v2, value, atol=1e-15)
+        np.testing.assert_allclose(g2, gradient, atol=1e-15)
+        np.testing.assert_allclose(rate, hessian @ xdot, atol=1e-12)

@@ -349,3 +349,18 @@ def test_joint_trajectory_errors(paper):
         fm.SinusoidalJointTrajectory(paper, [0, 0], [0.1, 0.1], [1.0], duration=0.0)
     with pytest.raises(fm.ConfigError, match=r"must be a finemotion\.Robot"):
         fm.SinusoidalJointTrajectory("arm", [0, 0], [0.1, 0.1], [1.0], duration=1.0)
+
+
+def test_vectorized_sampling_equals_pointwise_evaluation(ur5, paper):
+    times = np.array([-0.01, 0.0, 0.137, 0.5, 0.9999, 1.0, 1.3])
+    positions = np.column_stack([np.sin(np.linspace(0, 1, 12)), np.linspace(0, 1, 12) ** 3])
+    spline = fm.SampledJointTrajectory(paper, np.linspace(0, 1, 12), positions)
+    sine = fm.SinusoidalJointTrajectory(
+        ur5, UR5_GUESS, [[0.1] * 6, [0.02] * 6], [1.0, 4.0], duration=2.0
+    )
+    for trajectory in (spline, sine):
+        samples = trajectory.sample(times)
+        for i, t in enumerate(times):
+            s = trajectory.evaluate(t)
+            for name in ("q", "v", "a", "jerk"):
+                np.testing.assert_allclose(getattr(samples, name)[i], getattr(s, name), atol=1e-13)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -63,6 +65,18 @@ class CylinderSurface(Surface):
         u = d_perp / rho
         hessian = (self._projector - np.outer(u, u)) / rho
         return np.array([rho - self._radius]), u.reshape(1, 3), hessian.reshape(1, 3, 3)
+
+    def evaluate_rate(
+        self, x: FloatArray, xdot: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        d_perp = self._projector @ (x - self._point)
+        rho = math.sqrt(d_perp.dot(d_perp))
+        if rho < 1e-12:
+            raise SurfaceSingularityError(self, x, "the point is on the cylinder's axis")
+        u = d_perp / rho
+        # Hess xdot = (P xdot - u (u . xdot)) / rho
+        rate = (self._projector @ xdot - u * u.dot(xdot)) / rho
+        return np.array([rho - self._radius]), u[None, :], rate[None, :]
 
     def __repr__(self) -> str:
         return (

@@ -62,5 +62,15 @@ class IntersectionSurface(Surface):
             np.concatenate([p[2] for p in parts]),
         )
 
+    def evaluate_rate(
+        self, x: FloatArray, xdot: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        parts = [s.evaluate_rate(x, xdot) for s in self._surfaces]
+        return (
+            np.concatenate([p[0] for p in parts]),
+            np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]),
+        )
+
     def __repr__(self) -> str:
         return f"IntersectionSurface{self._surfaces!r}"

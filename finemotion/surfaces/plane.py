@@ -29,6 +29,7 @@ class PlaneSurface(Surface):
         self._normal = _unit(normal, "normal")
         self._gradient = self._normal.reshape(1, 3)
         self._hessian = np.zeros((1, 3, 3))
+        self._zero_rate = np.zeros((1, 3))
 
     @property
     def dim(self) -> int:
@@ -47,6 +48,11 @@ class PlaneSurface(Surface):
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         value = np.array([self._normal.dot(x - self._point)])
         return value, self._gradient, self._hessian
+
+    def evaluate_rate(
+        self, x: FloatArray, xdot: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return np.array([self._normal.dot(x - self._point)]), self._gradient, self._zero_rate
 
     def __repr__(self) -> str:
         return f"PlaneSurface(point={self._point.tolist()}, normal={self._normal.tolist()})"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -55,6 +57,18 @@ class SphereSurface(Surface):
         u = d / rho
         hessian = (_EYE - np.outer(u, u)) / rho
         return np.array([rho - self._radius]), u.reshape(1, 3), hessian.reshape(1, 3, 3)
+
+    def evaluate_rate(
+        self, x: FloatArray, xdot: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        d = x - self._center
+        rho = math.sqrt(d.dot(d))
+        if rho < 1e-12:
+            raise SurfaceSingularityError(self, x, "the point is at the sphere's centre")
+        u = d / rho
+        # Hess xdot = (xdot - u (u . xdot)) / rho
+        rate = (xdot - u * u.dot(xdot)) / rho
+        return np.array([rho - self._radius]), u[None, :], rate[None, :]
 
     def __repr__(self) -> str:
         return f"SphereSurface(center={self._center.tolist()}, radius={self._radius})"

@@ -37,6 +37,17 @@ class Surface(ABC):
         This is the hot-path entry used by :class:`~finemotion.Constraint`.
         """
 
+    def evaluate_rate(
+        self, x: FloatArray, xdot: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Value (m,), gradient (m, 3) and ``Hess @ xdot`` (m, 3) (no argument checks).
+
+        What the constraint's drift and ``Jdot_phi`` need; concrete surfaces override it
+        with a cheaper closed form.
+        """
+        value, gradient, hessian = self.evaluate(x)
+        return value, gradient, hessian @ xdot
+
     def value(self, x: ArrayLike) -> FloatArray:
         """``Theta(x)``, shape (m,) [m for signed distances].
 

@@ -88,17 +88,21 @@ class JointTrajectory(ABC):
         q = q_ref + d[0] if self._nq == self._nv else self._robot.integrate(q_ref, d[0])
         return JointSample(t=float(t), q=q, v=d[1], a=d[2], jerk=d[3])
 
+    @abstractmethod
+    def _tangent_many(self, ts: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``q_ref`` and the (4, T, nv) stack ``(delta, v, a, jerk)`` at the times ``ts``."""
+
     def sample(self, times: ArrayLike) -> JointSamples:
-        """The trajectory at many times, time first."""
+        """The trajectory at many times, time first (vectorized)."""
         ts = np.asarray(times, dtype=float).reshape(-1)
-        samples = [self.evaluate(t) for t in ts]
-        return JointSamples(
-            t=ts,
-            q=np.array([s.q for s in samples]).reshape(ts.size, self._nq),
-            v=np.array([s.v for s in samples]).reshape(ts.size, self._nv),
-            a=np.array([s.a for s in samples]).reshape(ts.size, self._nv),
-            jerk=np.array([s.jerk for s in samples]).reshape(ts.size, self._nv),
-        )
+        q_ref, d = self._tangent_many(ts)
+        if self._nq == self._nv:
+            q = q_ref + d[0]
+        else:
+            q = np.array([self._robot.integrate(q_ref, row) for row in d[0]]).reshape(
+                ts.size, self._nq
+            )
+        return JointSamples(t=ts, q=q, v=d[1].copy(), a=d[2].copy(), jerk=d[3].copy())
 
 
 _DEGREE = 5
@@ -191,6 +195,13 @@ class SampledJointTrajectory(JointTrajectory):
         weights = _FACTORS * tau**_POWERS
         return self._q_ref, weights @ self._coefficients[:, i, :]
 
+    def _tangent_many(self, ts: FloatArray) -> tuple[FloatArray, FloatArray]:
+        knots = self._times
+        i = np.clip(np.searchsorted(knots, ts, side="right") - 1, 0, knots.size - 2)
+        tau = ts - knots[i]
+        weights = _FACTORS[:, :, None] * tau[None, None, :] ** _POWERS[:, :, None]  # (4, 6, T)
+        return self._q_ref, np.einsum("djt,jtn->dtn", weights, self._coefficients[:, i, :])
+
 
 class SinusoidalJointTrajectory(JointTrajectory):
     """``q_d(t) = q0 (+) sum_k a_k sin(w_k t + p_k)``: the excitation family of Remark 3.
@@ -239,6 +250,13 @@ class SinusoidalJointTrajectory(JointTrajectory):
         s, c = np.sin(phase), np.cos(phase)
         w = self._w
         stack = np.stack([s, w * c, -(w**2) * s, -(w**3) * c])  # (4, K)
+        return self._q0, stack @ self._A
+
+    def _tangent_many(self, ts: FloatArray) -> tuple[FloatArray, FloatArray]:
+        w = self._w
+        phase = np.outer(ts, w) + self._p  # (T, K)
+        s, c = np.sin(phase), np.cos(phase)
+        stack = np.stack([s, w * c, -(w**2) * s, -(w**3) * c])  # (4, T, K)
         return self._q0, stack @ self._A
 
 

@@ -1,0 +1,118 @@
+"""Computed torque with the controller's model: the other baseline of the paper (§6)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from finemotion._validation import FloatArray
+from finemotion.controllers.controller import Command, Controller, diagonal_gain
+from finemotion.errors import ConfigError
+from finemotion.robot import Robot
+from finemotion.trajectory.joint import JointTrajectory
+
+__all__ = ["ComputedTorqueConfig", "ComputedTorqueController", "gains_from_poles"]
+
+_EMPTY = np.zeros(0)
+
+
+def gains_from_poles(poles: Sequence[float]) -> tuple[float, float]:
+    """``(Kp, Kv)`` placing the error dynamics ``e'' + Kv e' + Kp e = 0`` at two real poles.
+
+    ``(s - p1)(s - p2) = s^2 - (p1 + p2) s + p1 p2``: poles (-240, -250) give
+    ``Kp = 60000``, ``Kv = 490`` (the paper's choice).
+
+    Raises:
+        ConfigError: not two poles, or a pole that is not negative.
+    """
+    values = [float(p) for p in poles]
+    if len(values) != 2 or not all(p < 0.0 and np.isfinite(p) for p in values):
+        raise ConfigError(
+            f"poles must be two negative real numbers, got {list(poles)}", name="poles", value=poles
+        )
+    p1, p2 = values
+    return p1 * p2, -(p1 + p2)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ComputedTorqueConfig:
+    """Gains of :class:`ComputedTorqueController` (diagonals). Kp: (nv,) > 0; Kv: (nv,) > 0."""
+
+    Kp: FloatArray
+    Kv: FloatArray
+
+    def __post_init__(self) -> None:
+        diagonal_gain(self.Kp, self.Kp.size, "Kp")
+        diagonal_gain(self.Kv, self.Kv.size, "Kv")
+
+
+class ComputedTorqueController(Controller):
+    """``tau = M_hat (a_d - Kv e' - Kp e) + C_hat v + g_hat + B0_hat v`` (one RNEA of the model).
+
+    ``e = q - q_d``; the model is the controller's belief, fixed. Knows nothing of the
+    surface. Give ``Kp`` and ``Kv``, or ``poles``.
+
+    Args:
+        model: the controller's belief about the arm.
+        trajectory: the desired joint trajectory.
+        Kp, Kv: scalar or (nv,), > 0.
+        poles: two negative poles of the error dynamics instead of ``Kp``, ``Kv``.
+    """
+
+    def __init__(
+        self,
+        model: Robot,
+        trajectory: JointTrajectory,
+        *,
+        Kp: ArrayLike | None = None,
+        Kv: ArrayLike | None = None,
+        poles: Sequence[float] | None = None,
+    ) -> None:
+        super().__init__(model, trajectory)
+        if poles is not None:
+            if Kp is not None or Kv is not None:
+                raise ConfigError("give either Kp and Kv, or poles, not both", name="poles")
+            Kp, Kv = gains_from_poles(poles)
+        if Kp is None or Kv is None:
+            raise ConfigError("give Kp and Kv, or poles", name="Kp")
+        nv = model.nv
+        self.config = ComputedTorqueConfig(
+            Kp=diagonal_gain(Kp, nv, "Kp"), Kv=diagonal_gain(Kv, nv, "Kv")
+        )
+        self._poles = None if poles is None else [float(p) for p in poles]
+        self._damping = np.array(self._pin_model.damping)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "name": "computed_torque",
+            "Kp": self.config.Kp.tolist(),
+            "Kv": self.config.Kv.tolist(),
+            "poles": self._poles,
+        }
+
+    def init(self) -> FloatArray:
+        return np.zeros(0)
+
+    def step(
+        self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
+    ) -> tuple[Command, FloatArray]:
+        c = self.config
+        q_d, v_d, a_d = self._desired(t)
+        e = self._error(q, q_d)
+        e_dot = v - v_d
+        a = a_d - c.Kv * e_dot - c.Kp * e
+        tau = pin.rnea(self._pin_model, self._pin_data, q, v, a) + self._damping * v
+        command = Command(
+            tau=tau,
+            lambda_hat=_EMPTY,
+            u_cs=_EMPTY,
+            S=e_dot + (c.Kp / c.Kv) * e,
+            tracking_error=e,
+            condition_number=float("nan"),
+        )
+        return command, z

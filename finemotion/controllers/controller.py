@@ -1,0 +1,187 @@
+"""The base of every controller, and what a control step returns.
+
+A controller is written ``init() -> z0`` and ``step(t, q, v, z) -> (Command, z_dot)``:
+its state ``z`` (the parameter estimate ``theta_hat`` and any integrator) is explicit,
+so that the simulation can integrate it with the plant, log it, and replay any step.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from finemotion import _validation as check
+from finemotion._validation import FloatArray
+from finemotion.constraint import Constraint
+from finemotion.errors import ConfigError
+from finemotion.robot import Robot
+from finemotion.trajectory.joint import JointSamples, JointTrajectory
+
+__all__ = ["Command", "Controller", "diagonal_gain"]
+
+
+class Command(NamedTuple):
+    """What a control step returns (a named tuple: cheap to make thousands of times a second).
+
+    Attributes:
+        tau: joint torques to apply, shape (nv,) [N m].
+        lambda_hat: the controller's multiplier, shape (m,) (empty for the baselines) [N].
+        u_cs: the stabilizer's output, shape (m,) [m/s^2] (empty for the baselines).
+        S: the sliding variable ``v - v_r``, shape (nv,) [rad/s].
+        tracking_error: ``q1 - q1d`` (fine motion) or ``q - q_d`` (baselines) [rad].
+        condition_number: ``|J_phi| |J2^{-1}|`` (nan for the baselines).
+    """
+
+    tau: FloatArray
+    lambda_hat: FloatArray
+    u_cs: FloatArray
+    S: FloatArray
+    tracking_error: FloatArray
+    condition_number: float
+
+
+def diagonal_gain(
+    value: ArrayLike, size: int, name: str, *, allow_zero: bool = False
+) -> FloatArray:
+    """A diagonal gain as its diagonal: a scalar for all, or shape (size,); positive entries.
+
+    Raises:
+        ConfigError: a wrong size, a non-finite or non-positive (negative with
+            ``allow_zero``) entry.
+    """
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        a = np.full(size, float(a))
+    elif a.ndim == 2 and a.shape == (size, size):
+        if np.any(a != np.diag(np.diag(a))):
+            raise ConfigError(f"{name} must be diagonal, got {a.tolist()}", name=name, value=value)
+        a = np.diag(a).copy()
+    gain = check.vector(a, size, name)
+    bad = gain < 0.0 if allow_zero else gain <= 0.0
+    if np.any(bad):
+        rule = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(
+            f"{name} must have every diagonal entry {rule} (a positive-definite gain), "
+            f"got {gain.tolist()}",
+            name=name,
+            value=value,
+        )
+    gain.flags.writeable = False
+    return gain
+
+
+class _DesiredCache:
+    """The desired trajectory at the times a simulation will ask for, computed once.
+
+    ``entry(sample, i)`` turns row ``i`` of a :class:`JointSamples` into what the
+    controller needs (by default ``(q_d, v_d, a_d)``).
+    """
+
+    def __init__(
+        self,
+        trajectory: JointTrajectory,
+        entry: Callable[[JointSamples, int], tuple[FloatArray, ...]] | None = None,
+    ) -> None:
+        self.trajectory = trajectory
+        self._entry = entry or (lambda s, i: (s.q[i], s.v[i], s.a[i]))
+        self._table: dict[float, tuple[FloatArray, ...]] = {}
+
+    def prepare(self, times: Iterable[float]) -> None:
+        ts = np.array(sorted({float(t) for t in times}))
+        samples = self.trajectory.sample(ts)
+        self._table = {float(t): self._entry(samples, i) for i, t in enumerate(ts)}
+
+    def __call__(self, t: float) -> tuple[FloatArray, ...]:
+        hit = self._table.get(t)
+        if hit is not None:
+            return hit
+        return self._entry(self.trajectory.sample([t]), 0)
+
+
+class Controller(ABC):
+    """A joint-torque controller tracking a desired joint trajectory.
+
+    Subclasses hold a frozen configuration and a ``Robot`` — the controller's belief
+    about the arm, never the plant's robot — and implement :meth:`init` and
+    :meth:`step`.
+    """
+
+    def __init__(self, model: Robot, trajectory: JointTrajectory) -> None:
+        if not isinstance(model, Robot):
+            raise ConfigError(f"model must be a finemotion.Robot, got {model!r}", name="model")
+        if not isinstance(trajectory, JointTrajectory):
+            raise ConfigError(
+                f"trajectory must be a finemotion JointTrajectory, got {trajectory!r}",
+                name="trajectory",
+            )
+        if trajectory.robot.nq != model.nq or trajectory.robot.nv != model.nv:
+            raise ConfigError(
+                f"the trajectory is for an arm with nq = {trajectory.robot.nq}, but the model has "
+                f"nq = {model.nq}",
+                name="trajectory",
+            )
+        self._robot = model
+        self._trajectory = trajectory
+        self._desired = _DesiredCache(trajectory)
+        self._pin_model = model.model
+        self._pin_data = self._pin_model.createData()
+        self._nq_is_nv = model.nq == model.nv
+
+    @property
+    def model(self) -> Robot:
+        """The controller's belief about the arm."""
+        return self._robot
+
+    @property
+    def trajectory(self) -> JointTrajectory:
+        """The desired joint trajectory."""
+        return self._trajectory
+
+    @property
+    def constraint(self) -> Constraint | None:
+        """The task's constraint, if the controller knows it (``None`` for the baselines)."""
+        return None
+
+    @property
+    def num_parameters(self) -> int:
+        """Size of ``theta_hat`` in the state (0 if the controller does not adapt)."""
+        return 0
+
+    def prepare(self, times: Iterable[float]) -> None:
+        """Precompute the desired trajectory at the times a simulation will query."""
+        self._desired.prepare(times)
+
+    @abstractmethod
+    def init(self) -> FloatArray:
+        """The controller's state at the start of a run, ``z0``."""
+
+    @abstractmethod
+    def step(
+        self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
+    ) -> tuple[Command, FloatArray]:
+        """One evaluation of the control law: the command and ``dz/dt``.
+
+        Args:
+            t: time [s]; q: joint positions (nq,); v: joint velocities (nv,);
+            z: the controller's state.
+        """
+
+    def theta_hat(self, z: FloatArray) -> FloatArray:
+        """The parameter estimate held in the state ``z``, shape (p,) (empty if none)."""
+        return z[: self.num_parameters]
+
+    @abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """The controller's name, gains and options, for result files and reports."""
+
+    def _error(self, q: FloatArray, q_d: FloatArray) -> FloatArray:
+        """``q (-) q_d`` on the configuration space."""
+        if self._nq_is_nv:
+            return q - q_d
+        import pinocchio as pin
+
+        return pin.difference(self._pin_model, q_d, q)

@@ -1,0 +1,344 @@
+"""The paper's passivity-based adaptive controller for fine motion tasks (§4–5, DESIGN §5–6)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from finemotion import _validation as check
+from finemotion._validation import FloatArray
+from finemotion.constraint import Constraint
+from finemotion.controllers.controller import Command, Controller, _DesiredCache, diagonal_gain
+from finemotion.dynamics import slotine_li_rigid_body_times_four
+from finemotion.errors import ConfigError, IndefiniteModelError
+from finemotion.robot import Robot
+from finemotion.stabilizers.stabilizer import Stabilizer
+from finemotion.trajectory.joint import JointSamples, JointTrajectory
+
+__all__ = ["MULTIPLIER_MODES", "FineMotionConfig", "FineMotionController"]
+
+MULTIPLIER_MODES = ("estimate", "initial")
+"""Which model gives ``lambda_hat``: the current ``theta_hat``, or the fixed initial guess."""
+
+TRAJECTORY_TOLERANCE = 1e-6
+"""Largest ``|phi(q_d(t))|`` [m] accepted for a desired trajectory on the growth surface."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class FineMotionConfig:
+    """Gains and options of :class:`FineMotionController` (diagonals of the gain matrices).
+
+    Attributes:
+        Kd: (nv,) > 0 [N m s/rad]. Gamma: (p,) >= 0 (0: no adaptation of that entry).
+        alpha: (nv - m,) > 0 [1/s]. lambda_d: (m,) desired multiplier [N].
+        multiplier: ``'estimate'`` or ``'initial'``.
+    """
+
+    Kd: FloatArray
+    Gamma: FloatArray
+    alpha: FloatArray
+    lambda_d: FloatArray
+    multiplier: str = "estimate"
+
+    def __post_init__(self) -> None:
+        if self.multiplier not in MULTIPLIER_MODES:
+            raise ConfigError(
+                f"multiplier must be one of {MULTIPLIER_MODES}, got {self.multiplier!r}",
+                name="multiplier",
+                value=self.multiplier,
+            )
+        diagonal_gain(self.Kd, self.Kd.size, "Kd")
+        diagonal_gain(self.Gamma, self.Gamma.size, "Gamma", allow_zero=True)
+        diagonal_gain(self.alpha, self.alpha.size, "alpha")
+        check.vector(self.lambda_d, self.lambda_d.size, "lambda_d")
+
+    @property
+    def adapts(self) -> bool:
+        """Whether any parameter adapts (some ``Gamma > 0``)."""
+        return bool(np.any(self.Gamma > 0.0))
+
+
+class FineMotionController(Controller):
+    """Adaptive tracking on the growth surface, with the multiplier that keeps the tool there.
+
+    With the partition ``q = (q1, q2)`` of the constraint (DESIGN §4) and ``Q``, ``Qdot``
+    of the joint-space decomposition (eqs. 12–14)::
+
+        dq1 = q1 - q1d
+        v_r = Q (v1d - alpha dq1)                                  (eq. 16)
+        a_r = Qdot (v1d - alpha dq1) + Q (a1d - alpha (v1 - v1d))  (exact, no differences)
+        S   = v - v_r
+        U   = Y_r(q, v, v_r, a_r) theta_hat - Kd S - J_phi^T lambda_d   (eq. 18)
+        d/dt theta_hat = -Gamma Y_r^T S                            (eq. 19)
+
+    and ``tau = U + J_phi^T lambda_hat``, where ``lambda_hat`` solves the constrained
+    dynamics of the controller's own model (``theta_hat``, or the initial guess) under
+    ``U`` so that ``phi_dd = u_cs`` (Remark 2, DESIGN §6)::
+
+        M_hat qdd + n_hat = U + J_phi^T lambda_hat,   J_phi qdd + gamma = u_cs(phi, phi_dot)
+
+    The state ``z`` is ``theta_hat`` followed by the stabilizer's state.
+
+    Args:
+        model: the controller's belief about the arm; its parameters are ``theta_hat(0)``.
+        constraint: the growth surface (any robot with the same kinematics).
+        trajectory: the desired joint trajectory, on the growth surface.
+        Kd: damping gain, scalar or (nv,), > 0.
+        Gamma: adaptation gain, scalar or (p,), >= 0 (0 switches adaptation off).
+        alpha: scalar or (nv - m,), > 0.
+        lambda_d: the desired multiplier, scalar or (m,) [N].
+        stabilizer: the constraint stabilizer (Baumgarte, sliding mode, ...).
+        multiplier: ``'estimate'`` (current ``theta_hat``) or ``'initial'`` (fixed guess).
+
+    Raises:
+        ConfigError: non-positive gains, wrong sizes, a trajectory off the growth
+            surface, an unknown multiplier mode.
+    """
+
+    def __init__(
+        self,
+        model: Robot,
+        constraint: Constraint,
+        trajectory: JointTrajectory,
+        *,
+        Kd: ArrayLike,
+        Gamma: ArrayLike,
+        alpha: ArrayLike,
+        lambda_d: ArrayLike,
+        stabilizer: Stabilizer,
+        multiplier: str = "estimate",
+    ) -> None:
+        super().__init__(model, trajectory)
+        if not isinstance(constraint, Constraint):
+            raise ConfigError(
+                f"constraint must be a finemotion.Constraint, got {constraint!r}",
+                name="constraint",
+            )
+        if not isinstance(stabilizer, Stabilizer):
+            raise ConfigError(
+                f"stabilizer must be a finemotion Stabilizer, got {stabilizer!r}",
+                name="stabilizer",
+            )
+        nv, m = model.nv, constraint.dim
+        if constraint.robot.nv != nv:
+            raise ConfigError(
+                f"the constraint is for an arm with nv = {constraint.robot.nv}, the model has {nv}",
+                name="constraint",
+            )
+        p = model.num_parameters
+        lam = np.asarray(lambda_d, dtype=float)
+        self.config = FineMotionConfig(
+            Kd=diagonal_gain(Kd, nv, "Kd"),
+            Gamma=diagonal_gain(Gamma, p, "Gamma", allow_zero=True),
+            alpha=diagonal_gain(alpha, nv - m, "alpha"),
+            lambda_d=check.vector(np.full(m, float(lam)) if lam.ndim == 0 else lam, m, "lambda_d"),
+            multiplier=multiplier,
+        )
+        if constraint.partition is None:
+            times = np.linspace(0.0, trajectory.duration, 51)
+            constraint.choose_partition([trajectory.evaluate(t).q for t in times])
+        # A private copy: the controller never shares kinematics data with anyone.
+        self._constraint = Constraint(
+            model,
+            constraint.surface,
+            constraint.delta,
+            partition=constraint.partition,
+            max_condition=constraint.max_condition,
+        )
+        self._check_trajectory(trajectory)
+        self._stabilizer = stabilizer
+        self._m = m
+        self._p = p
+        self._n10 = p - nv
+        self._q1 = np.array(self._constraint.q1_indices)
+        self._q2 = np.array(self._constraint.q2_indices)
+        self._i2 = int(self._q2[0])
+        self._theta0 = model.parameters
+        self._theta0.flags.writeable = False
+        self._adapts = self.config.adapts
+        self._estimate = self.config.multiplier == "estimate" and self._adapts
+        # Precomputed pieces of the law (DESIGN §5), so that a step is a few array operations.
+        c = self.config
+        self._minus_quarter_gamma_rb = -0.25 * c.Gamma[: self._n10]
+        self._minus_gamma_b = -c.Gamma[self._n10 :]
+        self._damping0 = self._theta0[self._n10 :].copy()
+        self._zero_rate = np.zeros(p)
+        self._desired = _DesiredCache(trajectory, self._desired_entry)
+
+    def _desired_entry(self, s: JointSamples, i: int) -> tuple[FloatArray, ...]:
+        """``(q_d, q1d, v1d, v1d + alpha q1d, a1d + alpha v1d)`` at sample ``i``."""
+        q1, alpha = self._q1, self.config.alpha
+        q1d, v1d, a1d = s.q[i][q1] if self._nq_is_nv else s.q[i][:0], s.v[i][q1], s.a[i][q1]
+        c0 = v1d + alpha * q1d if self._nq_is_nv else v1d
+        return s.q[i], q1d, v1d, c0, a1d + alpha * v1d
+
+    # ------------------------------------------------------------------ facts
+
+    @property
+    def constraint(self) -> Constraint:
+        """The controller's copy of the task constraint."""
+        return self._constraint
+
+    @property
+    def stabilizer(self) -> Stabilizer:
+        """The constraint stabilizer."""
+        return self._stabilizer
+
+    @property
+    def num_parameters(self) -> int:
+        return self._p
+
+    def describe(self) -> dict[str, Any]:
+        c = self.config
+        return {
+            "name": "fine_motion",
+            "Kd": c.Kd.tolist(),
+            "Gamma": c.Gamma.tolist(),
+            "alpha": c.alpha.tolist(),
+            "lambda_d": c.lambda_d.tolist(),
+            "multiplier": c.multiplier,
+            "stabilizer": self._stabilizer.describe(),
+            "partition": list(self._constraint.q2_indices),
+        }
+
+    def _check_trajectory(self, trajectory: JointTrajectory) -> None:
+        for t in np.linspace(0.0, trajectory.duration, 11):
+            phi = self._constraint.phi(trajectory.evaluate(t).q)
+            if float(np.abs(phi).max()) > TRAJECTORY_TOLERANCE:
+                raise ConfigError(
+                    f"the desired trajectory is off the growth surface at t = {t:.4g} s "
+                    f"(|phi(q_d)| = {float(np.abs(phi).max()):.3g} m > "
+                    f"{TRAJECTORY_TOLERANCE:g} m): "
+                    "plan it with plan_on_surface on this constraint",
+                    name="trajectory",
+                    value=float(np.abs(phi).max()),
+                )
+
+    # ------------------------------------------------------------------ control
+
+    def init(self) -> FloatArray:
+        return np.concatenate([self._theta0, self._stabilizer.initial_state(self._m)])
+
+    def step(
+        self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
+    ) -> tuple[Command, FloatArray]:
+        c = self.config
+        alpha = c.alpha
+        q_d, q1d, v1d, c0, c1 = self._desired(t)
+        phi, J, Jdot, condition = self._constraint._jacobians_unchecked(q, v)
+        q1 = self._q1
+        if self._nq_is_nv:
+            position = q[q1]
+            dq1 = position - q1d
+            w = c0 - alpha * position  # = v1d - alpha dq1
+        else:
+            dq1 = self._error(q, q_d)[q1]
+            w = v1d - alpha * dq1
+        b = c1 - alpha * v[q1]  # = a1d - alpha (v1 - v1d)
+        # v_r = Q w and a_r = Qdot w + Q b, without forming Q: the q1 rows are w and b,
+        # the q2 rows follow from J_phi v_r = 0 and J_phi a_r + Jdot_phi v_r = 0.
+        v_r = np.empty_like(v)
+        a_r = np.empty_like(v)
+        v_r[q1] = w
+        a_r[q1] = b
+        if self._m == 1:
+            row = J[0]
+            i2 = self._i2
+            inverse = -1.0 / row[i2]
+            row1 = row[q1]
+            v_r[i2] = inverse * row1.dot(w)
+            a_r[i2] = inverse * (row1.dot(b) + Jdot[0].dot(v_r))
+            phi_dot = J @ v
+            gamma = Jdot @ v
+        else:
+            q2 = self._q2
+            J1, J2 = J[:, q1], J[:, q2]
+            v_r[q2] = np.linalg.solve(J2, -(J1 @ w))
+            a_r[q2] = np.linalg.solve(J2, -(J1 @ b + Jdot @ v_r))
+            phi_dot = J @ v
+            gamma = Jdot @ v
+        S = v - v_r
+        n10, p = self._n10, self._p
+        theta_rb, theta_b = z[:n10], z[n10:p]
+        Y4 = slotine_li_rigid_body_times_four(self._pin_model, self._pin_data, q, v, v_r, a_r)
+        # Y_r theta = Y4 theta_rb / 4 + theta_b * v_r (the viscous columns are diag(v_r)).
+        lambda_d = c.lambda_d
+        feedforward = (Y4 @ theta_rb) * 0.25 + theta_b * v_r - c.Kd * S
+        U = feedforward - J[0] * lambda_d[0] if self._m == 1 else feedforward - J.T @ lambda_d
+        u_cs, stabilizer_rate = self._stabilizer.evaluate(phi, phi_dot, z[p:])
+        lambda_hat = self._multiplier(q, v, U, J, gamma - u_cs, theta_rb, theta_b)
+        if self._adapts:
+            z_dot = np.concatenate(
+                (
+                    self._minus_quarter_gamma_rb * (S @ Y4),
+                    self._minus_gamma_b * (v_r * S),
+                    stabilizer_rate,
+                )
+            )
+        else:
+            z_dot = np.concatenate((self._zero_rate, stabilizer_rate))
+        tau = U + J[0] * lambda_hat[0] if self._m == 1 else U + J.T @ lambda_hat
+        return Command(tau, lambda_hat, u_cs, S, dq1, condition), z_dot
+
+    def _multiplier(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        U: FloatArray,
+        J: FloatArray,
+        drift: FloatArray,
+        theta_rb: FloatArray,
+        theta_b: FloatArray,
+    ) -> FloatArray:
+        """``lambda_hat`` from the controller's model, so that its ``phi_dd = gamma - drift``."""
+        model, data = self._pin_model, self._pin_data
+        if self._estimate:
+            _set_inertias(model, theta_rb)
+            damping = theta_b
+        else:
+            damping = self._damping0
+        return constrained_multiplier(model, data, q, v, U - damping * v, J, drift)
+
+
+def _set_inertias(model: pin.Model, theta_rb: FloatArray) -> None:
+    """Write the rigid-body part of ``theta`` into ``model``'s inertias."""
+    inertias = model.inertias
+    from_parameters = pin.Inertia.FromDynamicParameters
+    for j, row in enumerate(theta_rb.reshape(-1, 10), start=1):
+        inertias[j] = from_parameters(row)
+
+
+def constrained_multiplier(
+    model: pin.Model,
+    data: pin.Data,
+    q: FloatArray,
+    v: FloatArray,
+    tau: FloatArray,
+    J: FloatArray,
+    drift: FloatArray,
+) -> FloatArray:
+    """The multiplier of ``M qdd + n = tau + J^T lambda`` with ``J qdd = -drift``.
+
+    The one place that calls Pinocchio's constrained forward dynamics (deprecated in
+    C++, so kept behind this function). ``model``'s damping is not included: pass it
+    in ``tau``.
+
+    Raises:
+        IndefiniteModelError: the model's mass matrix is not positive definite, so the
+            constrained dynamics have no solution.
+    """
+    pin.crba(model, data, q)
+    pin.nonLinearEffects(model, data, q, v)
+    pin.forwardDynamics(model, data, tau, J, drift, 0.0)
+    if not data.D.min() > 0.0:
+        raise IndefiniteModelError(
+            "the controller's mass matrix is not positive definite (smallest LDL^T pivot "
+            f"{float(data.D.min()):.3g}): its parameter estimate is not a physical arm",
+            q=q.copy(),
+            pivots=np.array(data.D),
+        )
+    return np.array(data.lambda_c)

@@ -1,0 +1,106 @@
+"""Slotine and Li's adaptive controller: the free-motion baseline of the paper (§6)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from finemotion._validation import FloatArray
+from finemotion.controllers.controller import Command, Controller, diagonal_gain
+from finemotion.dynamics import slotine_li_regressor
+from finemotion.robot import Robot
+from finemotion.trajectory.joint import JointTrajectory
+
+__all__ = ["SlotineLiConfig", "SlotineLiController"]
+
+_EMPTY = np.zeros(0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SlotineLiConfig:
+    """Gains of :class:`SlotineLiController` (diagonals).
+
+    Attributes:
+        Kd: (nv,) > 0. Gamma: (p,) >= 0. Lambda: (nv,) > 0 [1/s].
+    """
+
+    Kd: FloatArray
+    Gamma: FloatArray
+    Lambda: FloatArray
+
+    def __post_init__(self) -> None:
+        diagonal_gain(self.Kd, self.Kd.size, "Kd")
+        diagonal_gain(self.Gamma, self.Gamma.size, "Gamma", allow_zero=True)
+        diagonal_gain(self.Lambda, self.Lambda.size, "Lambda")
+
+
+class SlotineLiController(Controller):
+    """Slotine–Li: ``v_r = v_d - Lambda e``, ``tau = Y_r theta_hat - Kd s``.
+
+    The adaptation is ``d/dt theta_hat = -Gamma Y_r^T s``, with ``e = q - q_d`` and
+    ``s = v - v_r``. It tracks the same joint trajectory as the fine-motion controller
+    and knows nothing of the surface. The state is ``theta_hat``.
+
+    Args:
+        model: the controller's belief; its parameters are ``theta_hat(0)``.
+        trajectory: the desired joint trajectory.
+        Kd: scalar or (nv,), > 0. Gamma: scalar or (p,), >= 0. Lambda: scalar or (nv,), > 0.
+    """
+
+    def __init__(
+        self,
+        model: Robot,
+        trajectory: JointTrajectory,
+        *,
+        Kd: ArrayLike,
+        Gamma: ArrayLike,
+        Lambda: ArrayLike,
+    ) -> None:
+        super().__init__(model, trajectory)
+        nv, p = model.nv, model.num_parameters
+        self.config = SlotineLiConfig(
+            Kd=diagonal_gain(Kd, nv, "Kd"),
+            Gamma=diagonal_gain(Gamma, p, "Gamma", allow_zero=True),
+            Lambda=diagonal_gain(Lambda, nv, "Lambda"),
+        )
+        self._theta0 = model.parameters
+        self._p = p
+
+    @property
+    def num_parameters(self) -> int:
+        return self._p
+
+    def describe(self) -> dict[str, Any]:
+        c = self.config
+        return {
+            "name": "slotine_li",
+            "Kd": c.Kd.tolist(),
+            "Gamma": c.Gamma.tolist(),
+            "Lambda": c.Lambda.tolist(),
+        }
+
+    def init(self) -> FloatArray:
+        return self._theta0.copy()
+
+    def step(
+        self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
+    ) -> tuple[Command, FloatArray]:
+        c = self.config
+        q_d, v_d, a_d = self._desired(t)
+        e = self._error(q, q_d)
+        v_r = v_d - c.Lambda * e
+        a_r = a_d - c.Lambda * (v - v_d)
+        s = v - v_r
+        Y = slotine_li_regressor(self._pin_model, self._pin_data, q, v, v_r, a_r)
+        command = Command(
+            tau=Y @ z - c.Kd * s,
+            lambda_hat=_EMPTY,
+            u_cs=_EMPTY,
+            S=s,
+            tracking_error=e,
+            condition_number=float("nan"),
+        )
+        return command, -c.Gamma * (Y.T @ s)

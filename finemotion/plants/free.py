@@ -1,0 +1,69 @@
+"""The free plant: the true arm, unconstrained, as a real arm is (DESIGN §7)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from finemotion._validation import FloatArray
+from finemotion.errors import ConfigError
+from finemotion.plants.plant import Plant
+from finemotion.robot import Robot
+
+__all__ = ["ExternalForce", "FreePlant"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_EMPTY = np.zeros(0)
+
+ExternalForce = Callable[[float, FloatArray, FloatArray], FloatArray]
+"""``f(t, x, xdot) -> force`` at the tool point, world frame, shape (3,) [N]."""
+
+
+class FreePlant(Plant):
+    """``M qdd + C v + B0 v + g = tau + J_p^T f_ext``, with the true parameters.
+
+    Nothing holds the tool on the growth surface but the controller; collisions with
+    the real object can happen and are measured by the simulation.
+
+    Args:
+        robot: the true arm.
+        external_force: an unmodelled force at the tool point, ``f(t, x, xdot)`` [N]
+            (e.g. a 20 N push), or ``None``.
+    """
+
+    def __init__(self, robot: Robot, *, external_force: ExternalForce | None = None) -> None:
+        super().__init__(robot)
+        if external_force is not None and not callable(external_force):
+            raise ConfigError(
+                f"external_force must be callable f(t, x, xdot), got {external_force!r}",
+                name="external_force",
+            )
+        self._force = external_force
+        self._frame = robot._tool_frame_id
+        self._damped = bool(np.any(self._damping != 0.0))
+
+    def acceleration(
+        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        applied = tau - self._damping * v if self._damped else tau
+        if self._force is not None:
+            applied = applied + self._external_torque(t, q, v)
+        return pin.aba(self._model, self._data, q, v, applied), _EMPTY
+
+    def _external_torque(self, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+        model, data, frame = self._model, self._data, self._frame
+        J = pin.computeFrameJacobian(model, data, q, frame, _LWA)[:3]
+        x = data.oMf[frame].translation.copy()
+        force = np.asarray(self._force(t, x, J @ v), dtype=float)  # type: ignore[misc]
+        if force.shape != (3,) or not np.isfinite(force).all():
+            raise ConfigError(
+                f"external_force must return a finite force of shape (3,), got {force!r}",
+                name="external_force",
+            )
+        return J.T @ force
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": "free", "external_force": self._force is not None}

@@ -1,0 +1,534 @@
+"""The simulation loop: a controller driving a plant, continuous or sampled (DESIGN §10).
+
+The loop owns time and state ``(q, v, z)``, where ``z`` is the controller's state
+(``theta_hat`` and any integrator):
+
+- **continuous control**: the controller is evaluated inside the integrator, and ``z``
+  is integrated with the plant;
+- **sampled control** (``control_period``): the controller runs at the sampling
+  instants, its torque is held (zero-order hold) while the plant integrates over
+  ``control_period / dt`` sub-steps, and ``z`` advances by one Euler step per period,
+  as a digital controller's would.
+
+Integrators: ``"rk4"`` (fixed step ``dt``), or scipy's adaptive ``"rk45"`` and
+``"dop853"`` (``rtol``/``atol``), stepped by hand so that a run that fails keeps what it
+computed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from finemotion import _validation as check
+from finemotion._validation import FloatArray
+from finemotion.constraint import Constraint
+from finemotion.controllers.controller import Command, Controller
+from finemotion.controllers.fine_motion import FineMotionController
+from finemotion.errors import (
+    ConfigError,
+    FinemotionError,
+    IndefiniteModelError,
+    SimulationDivergedError,
+    SingularConstraintError,
+)
+from finemotion.plants.plant import Plant
+from finemotion.results import SimulationResult
+
+__all__ = ["INTEGRATORS", "simulate"]
+
+INTEGRATORS = ("rk4", "rk45", "dop853")
+"""The integrators :func:`simulate` accepts."""
+
+
+def simulate(
+    plant: Plant,
+    controller: Controller,
+    *,
+    duration: float,
+    dt: float,
+    q0: ArrayLike,
+    v0: ArrayLike | None = None,
+    control_period: float | None = None,
+    integrator: str = "rk4",
+    progress: bool = False,
+    task: Constraint | None = None,
+    max_velocity: float = 1e3,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+) -> SimulationResult:
+    """Run ``controller`` against ``plant`` from ``(q0, v0)`` for ``duration`` seconds.
+
+    Args:
+        plant: the true arm (:class:`FreePlant`, :class:`ConstrainedPlant`, ...).
+        controller: the control law (its model is its belief, never the plant's robot).
+        duration: the run's length [s].
+        dt: the integration step, and the logging period [s].
+        q0: initial joint positions, shape (nq,).
+        v0: initial joint velocities, shape (nv,); default zero.
+        control_period: ``None`` for continuous control; else the sampling period of a
+            zero-order-hold controller, a multiple of ``dt`` [s].
+        integrator: one of :data:`INTEGRATORS`.
+        progress: show a tqdm progress bar.
+        task: the growth surface to measure ``phi`` and the clearance against; default
+            the controller's constraint (the baselines know none: give it here).
+        max_velocity: a joint speed beyond this counts as divergence [rad/s].
+        rtol, atol: tolerances of the adaptive integrators.
+
+    Returns:
+        A :class:`SimulationResult`. A run that diverges, meets a singular decomposition
+        or an indefinite model ends with that status and keeps every sample computed
+        before.
+
+    Raises:
+        ConfigError: bad arguments (sizes, a control period that is not a multiple of
+            ``dt``, an unknown integrator, a plant and a controller for different arms).
+    """
+    if not isinstance(plant, Plant):
+        raise ConfigError(f"plant must be a finemotion Plant, got {plant!r}", name="plant")
+    if not isinstance(controller, Controller):
+        raise ConfigError(
+            f"controller must be a finemotion Controller, got {controller!r}", name="controller"
+        )
+    robot = plant.robot
+    if controller.model.nq != robot.nq or controller.model.nv != robot.nv:
+        raise ConfigError(
+            f"the controller's model has nq = {controller.model.nq} but the plant's arm has "
+            f"nq = {robot.nq}",
+            name="controller",
+        )
+    if integrator not in INTEGRATORS:
+        raise ConfigError(
+            f"integrator must be one of {INTEGRATORS}, got {integrator!r}",
+            name="integrator",
+            value=integrator,
+        )
+    duration = check.positive(duration, "duration")
+    dt = check.positive(dt, "dt")
+    n_steps = round(duration / dt)
+    if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
+        raise ConfigError(
+            f"duration ({duration} s) must be a whole number of steps dt ({dt} s)",
+            name="dt",
+            value=dt,
+        )
+    substeps = 1
+    if control_period is not None:
+        period = check.positive(control_period, "control_period")
+        substeps = round(period / dt)
+        if substeps < 1 or abs(substeps * dt - period) > 1e-9 * period:
+            raise ConfigError(
+                f"control_period ({period} s) must be a whole multiple of dt ({dt} s)",
+                name="control_period",
+                value=period,
+            )
+        if n_steps % substeps:
+            raise ConfigError(
+                f"duration ({duration} s) must be a whole number of control periods ({period} s)",
+                name="control_period",
+                value=period,
+            )
+    q = check.vector(q0, robot.nq, "q0").copy()
+    v = np.zeros(robot.nv) if v0 is None else check.vector(v0, robot.nv, "v0").copy()
+    task = task if task is not None else controller.constraint
+    if task is not None and not isinstance(task, Constraint):
+        raise ConfigError(f"task must be a finemotion.Constraint, got {task!r}", name="task")
+
+    times = np.arange(n_steps + 1) * dt
+    sampled = control_period is not None
+    if integrator == "rk4":
+        stage_times = times if sampled else np.concatenate([times, times[:-1] + 0.5 * dt])
+        controller.prepare(stage_times[::substeps] if sampled else stage_times)
+    log = _Log(robot.nq, robot.nv, controller, plant)
+    z = controller.init()
+    stepper = _Stepper(plant, controller, robot.nq == robot.nv, max_velocity)
+    status, message = "completed", ""
+    bar = _progress(progress, n_steps)
+    try:
+        if integrator == "rk4":
+            stepper.run_rk4(times, q, v, z, dt, substeps if sampled else 0, log, bar)
+        else:
+            stepper.run_adaptive(
+                times, q, v, z, substeps if sampled else 0, integrator, rtol, atol, log, bar
+            )
+    except SimulationDivergedError as e:
+        status, message = "diverged", str(e)
+    except SingularConstraintError as e:
+        status, message = "singular", str(e)
+    except IndefiniteModelError as e:
+        status, message = "indefinite_model", str(e)
+    except (FinemotionError, np.linalg.LinAlgError) as e:
+        status, message = "failed", f"{type(e).__name__}: {e}"
+    finally:
+        if bar is not None:
+            bar.close()
+    config = {
+        "plant": plant.describe(),
+        "controller": controller.describe(),
+        "robot": robot.name,
+        "duration": duration,
+        "dt": dt,
+        "control_period": control_period,
+        "integrator": integrator,
+        "q0": np.asarray(q0, dtype=float).tolist(),
+        "v0": None if v0 is None else np.asarray(v0, dtype=float).tolist(),
+    }
+    return _measure(log, plant, controller, task, status, message, config)
+
+
+# ---------------------------------------------------------------------- stepping
+
+
+class _Log:
+    """What the loop computes, appended per sample and stacked, time first, at the end."""
+
+    def __init__(self, nq: int, nv: int, controller: Controller, plant: Plant) -> None:
+        self.m = controller.constraint.dim if controller.constraint is not None else 0
+        self.k = (
+            controller.constraint.robot.nv - self.m if controller.constraint is not None else nv
+        )
+        self.nq, self.nv = nq, nv
+        self.p = controller.num_parameters
+        self.plant_m = plant.multiplier_size
+        self.rows: list[tuple[float, FloatArray, FloatArray, FloatArray, Command, FloatArray]] = []
+
+    @property
+    def count(self) -> int:
+        return len(self.rows)
+
+    def write(
+        self,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        z: FloatArray,
+        cmd: Command,
+        plant_lam: FloatArray,
+    ) -> None:
+        self.rows.append((t, q, v, z, cmd, plant_lam))
+
+    def drop_last(self) -> None:
+        self.rows.pop()
+
+    def stack(self) -> dict[str, FloatArray]:
+        rows = self.rows
+        n = len(rows)
+
+        def column(values: list[FloatArray], width: int) -> FloatArray:
+            return np.array(values, dtype=float).reshape(n, width)
+
+        return {
+            "t": np.array([r[0] for r in rows], dtype=float),
+            "q": column([r[1] for r in rows], self.nq),
+            "v": column([r[2] for r in rows], self.nv),
+            "theta": column([r[3][: self.p] for r in rows], self.p),
+            "tau": column([r[4].tau for r in rows], self.nv),
+            "S": column([r[4].S for r in rows], self.nv),
+            "e": column([r[4].tracking_error for r in rows], self.k),
+            "lam": column([r[4].lambda_hat for r in rows], self.m),
+            "u": column([r[4].u_cs for r in rows], self.m),
+            "cond": np.array([r[4].condition_number for r in rows], dtype=float),
+            "plant_lam": column([r[5] for r in rows], self.plant_m),
+        }
+
+
+class _Stepper:
+    def __init__(
+        self, plant: Plant, controller: Controller, flat: bool, max_velocity: float
+    ) -> None:
+        self.plant = plant
+        self.controller = controller
+        self.flat = flat
+        self.model = plant.robot.model
+        self.max_velocity = check.positive(max_velocity, "max_velocity")
+
+    def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        return q + dq if self.flat else pin.integrate(self.model, q, dq)
+
+    def check(self, t: float, q: FloatArray, v: FloatArray) -> None:
+        speed = float(np.abs(v).max())
+        if not speed <= self.max_velocity:
+            raise SimulationDivergedError(
+                f"the run diverged at t = {t:.6g} s: joint speed {speed:.3g} rad/s "
+                f"(limit {self.max_velocity:g} rad/s)",
+                time=t,
+                reason="runaway velocity" if math.isfinite(speed) else "non-finite state",
+            )
+
+    def rk4_hold(
+        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """One RK4 step of the plant under a held torque; also the multiplier at ``t``."""
+        accel, integrate = self.plant.acceleration, self.integrate
+        half = 0.5 * h
+        a1, lam = accel(t, q, v, tau)
+        v2 = v + half * a1
+        a2, _ = accel(t + half, integrate(q, half * v), v2, tau)
+        v3 = v + half * a2
+        a3, _ = accel(t + half, integrate(q, half * v2), v3, tau)
+        v4 = v + h * a3
+        a4, _ = accel(t + h, integrate(q, h * v3), v4, tau)
+        sixth = h / 6.0
+        return (
+            integrate(q, sixth * (v + 2.0 * (v2 + v3) + v4)),
+            v + sixth * (a1 + 2.0 * (a2 + a3) + a4),
+            lam,
+        )
+
+    def run_rk4(
+        self,
+        times: FloatArray,
+        q: FloatArray,
+        v: FloatArray,
+        z: FloatArray,
+        h: float,
+        substeps: int,
+        log: _Log,
+        bar: Any,
+    ) -> None:
+        step, accel = self.controller.step, self.plant.acceleration
+        integrate = self.integrate
+        n = times.size - 1
+        half = 0.5 * h
+        sixth = h / 6.0
+        cmd, z_dot = step(float(times[0]), q, v, z)
+        for k in range(n):
+            t = float(times[k])
+            if substeps:
+                z_now = z
+                if k % substeps == 0:
+                    if k:
+                        cmd, z_dot = step(t, q, v, z)
+                    z = z + (substeps * h) * z_dot
+                q_now, v_now = q, v
+                q, v, lam = self.rk4_hold(t, q, v, cmd.tau, h)
+                log.write(t, q_now, v_now, z_now, cmd, lam)
+            else:
+                if k:
+                    cmd, z_dot = step(t, q, v, z)
+                a1, lam = accel(t, q, v, cmd.tau)
+                log.write(t, q, v, z, cmd, lam)
+                tm = t + half
+                q2, v2, z2 = integrate(q, half * v), v + half * a1, z + half * z_dot
+                c2, zd2 = step(tm, q2, v2, z2)
+                a2, _ = accel(tm, q2, v2, c2.tau)
+                q3, v3, z3 = integrate(q, half * v2), v + half * a2, z + half * zd2
+                c3, zd3 = step(tm, q3, v3, z3)
+                a3, _ = accel(tm, q3, v3, c3.tau)
+                t4 = float(times[k + 1])
+                q4, v4, z4 = integrate(q, h * v3), v + h * a3, z + h * zd3
+                c4, zd4 = step(t4, q4, v4, z4)
+                a4, _ = accel(t4, q4, v4, c4.tau)
+                q = integrate(q, sixth * (v + 2.0 * (v2 + v3) + v4))
+                v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+                z = z + sixth * (z_dot + 2.0 * (zd2 + zd3) + zd4)
+            self.check(float(times[k + 1]), q, v)
+            if bar is not None and (k + 1) % 100 == 0:
+                bar.update(100)
+        t = float(times[n])
+        if not substeps or n % substeps == 0:
+            cmd, _ = step(t, q, v, z)
+        _, lam = accel(t, q, v, cmd.tau)
+        log.write(t, q, v, z, cmd, lam)
+
+    def run_adaptive(
+        self,
+        times: FloatArray,
+        q0: FloatArray,
+        v0: FloatArray,
+        z0: FloatArray,
+        substeps: int,
+        method: str,
+        rtol: float,
+        atol: float,
+        log: _Log,
+        bar: Any,
+    ) -> None:
+        from scipy.integrate import DOP853, RK45
+
+        solver_class = {"rk45": RK45, "dop853": DOP853}[method]
+        nv, nz = v0.size, z0.size
+        step, accel = self.controller.step, self.plant.acceleration
+
+        def unpack(y: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+            return self.integrate(q0, y[:nv]), y[nv : 2 * nv], y[2 * nv :]
+
+        y = np.concatenate([np.zeros(nv), v0, z0])
+        held: Command | None = None
+
+        def rhs(t: float, y: FloatArray) -> FloatArray:
+            q, v, z = unpack(y)
+            if held is None:
+                cmd, z_dot = step(t, q, v, z)
+            else:
+                cmd, z_dot = held, np.zeros(nz)
+            a, _ = accel(t, q, v, cmd.tau)
+            return np.concatenate([v, a, z_dot])
+
+        def record(t: float, y: FloatArray) -> None:
+            q, v, z = unpack(y)
+            cmd = held if held is not None else step(t, q, v, z)[0]
+            _, lam = accel(t, q, v, cmd.tau)
+            self.check(t, q, v)
+            log.write(t, q, v, z, cmd, lam)
+
+        h = float(times[1] - times[0])
+        chunks = (
+            [(0, times.size - 1)]
+            if not substeps
+            else [(i, i + substeps) for i in range(0, times.size - 1, substeps)]
+        )
+        record(float(times[0]), y)
+        for first, last in chunks:
+            if substeps:
+                q, v, z = unpack(y)
+                held, z_dot = step(float(times[first]), q, v, z)
+                y = y.copy()
+                y[2 * nv :] = z + substeps * h * z_dot
+                # The log entry at the sampling instant shows the command just computed.
+                log.drop_last()
+                record(float(times[first]), y)
+            solver = solver_class(
+                rhs,
+                float(times[first]),
+                y,
+                float(times[last]),
+                rtol=rtol,
+                atol=atol,
+                max_step=h * max(1, substeps),
+            )
+            k = first + 1
+            while k <= last:
+                message = solver.step()
+                if solver.status == "failed":
+                    raise SimulationDivergedError(
+                        f"the adaptive integrator failed at t = {solver.t:.6g} s: {message}",
+                        time=float(solver.t),
+                        reason="integrator failure",
+                    )
+                dense = solver.dense_output()
+                while k <= last and times[k] <= solver.t + 1e-12:
+                    record(float(times[k]), dense(float(times[k])))
+                    if bar is not None and k % 100 == 0:
+                        bar.update(100)
+                    k += 1
+            y = solver.y
+
+
+def _progress(enabled: bool, total: int) -> Any:
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="step", desc="simulate")
+
+
+# ---------------------------------------------------------------------- measuring
+
+
+def _measure(
+    log: _Log,
+    plant: Plant,
+    controller: Controller,
+    task: Constraint | None,
+    status: str,
+    message: str,
+    config: dict[str, Any],
+) -> SimulationResult:
+    """Turn the logs into a result: desired states, constraint, clearance, V."""
+    logs = log.stack()
+    n = logs["t"].size
+    robot = plant.robot
+    t, q, v = logs["t"], logs["q"], logs["v"]
+    model = robot.model
+    data = model.createData()
+    frame = robot._tool_frame_id
+    desired = controller.trajectory.sample(t)
+    q_desired = desired.q
+    if robot.nq == robot.nv:
+        joint_error = q - q_desired
+    else:
+        joint_error = np.array(
+            [pin.difference(model, a, b) for a, b in zip(q_desired, q, strict=True)]
+        ).reshape(n, robot.nv)
+    x = np.zeros((n, 3))
+    xdot = np.zeros((n, 3))
+    x_desired = np.zeros((n, 3))
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for i in range(n):
+        pin.forwardKinematics(model, data, q_desired[i])
+        x_desired[i] = pin.updateFramePlacement(model, data, frame).translation
+        pin.forwardKinematics(model, data, q[i], v[i])
+        x[i] = pin.updateFramePlacement(model, data, frame).translation
+        xdot[i] = pin.getFrameVelocity(model, data, frame, lwa).linear
+    m = task.dim if task is not None else 0
+    phi = np.zeros((n, m))
+    phi_dot = np.zeros((n, m))
+    clearance = np.zeros((n, m))
+    if task is not None:
+        surface = task.surface
+        for i in range(n):
+            theta, G, _ = surface.evaluate(x[i])
+            phi[i] = theta - task.delta
+            phi_dot[i] = G @ xdot[i]
+            clearance[i] = theta / np.sqrt(np.einsum("ij,ij->i", G, G))
+    V = (
+        _lyapunov(logs, plant, controller)
+        if isinstance(controller, FineMotionController)
+        else np.full(n, np.nan)
+    )
+    return SimulationResult(
+        t=t,
+        q=q,
+        v=v,
+        tau=logs["tau"],
+        q_desired=q_desired,
+        joint_error=joint_error,
+        S=logs["S"],
+        tracking_error=logs["e"],
+        lambda_hat=logs["lam"],
+        u_cs=logs["u"],
+        plant_multiplier=logs["plant_lam"],
+        theta_hat=logs["theta"],
+        phi=phi,
+        phi_dot=phi_dot,
+        clearance=clearance,
+        x=x,
+        x_desired=x_desired,
+        cartesian_error=x - x_desired,
+        V=V,
+        condition_number=logs["cond"],
+        delta=float(task.delta) if task is not None else float("nan"),
+        status=status,
+        message=message,
+        config=config,
+    )
+
+
+def _lyapunov(
+    logs: dict[str, FloatArray], plant: Plant, controller: FineMotionController
+) -> FloatArray:
+    """``V = (S^T M S + dtheta^T Gamma^-1 dtheta + dq1^T P dq1) / 2`` (eq. 20), true M and theta.
+
+    ``P = 2 alpha K1`` with ``K1`` the q1 block of ``Kd + B0`` (true damping); entries of
+    ``theta`` with ``Gamma = 0`` do not adapt and are left out (their error is constant).
+    """
+    robot = plant.robot
+    model = robot.model
+    data = model.createData()
+    c = controller.config
+    adapting = c.Gamma > 0.0
+    q1 = list(controller.constraint.q1_indices)
+    P = 2.0 * c.alpha * (c.Kd + robot.damping)[q1]
+    d_theta = logs["theta"][:, adapting] - robot.parameters[adapting]
+    S, e = logs["S"], logs["e"]
+    kinetic = np.array(
+        [s @ pin.crba(model, data, q) @ s for s, q in zip(S, logs["q"], strict=True)]
+    )
+    return 0.5 * (
+        kinetic.reshape(-1) + (d_theta**2 / c.Gamma[adapting]).sum(axis=1) + (e**2 * P).sum(axis=1)
+    )

@@ -1,0 +1,15 @@
+"""Constraint stabilizers: ``u_cs`` with ``phi_dd = u_cs`` (paper §5, Remark 2)."""
+
+from finemotion.stabilizers.baumgarte import BaumgarteStabilizer
+from finemotion.stabilizers.none import NoStabilizer
+from finemotion.stabilizers.pid import PIDStabilizer
+from finemotion.stabilizers.sliding_mode import SlidingModeStabilizer
+from finemotion.stabilizers.stabilizer import Stabilizer
+
+__all__ = [
+    "BaumgarteStabilizer",
+    "NoStabilizer",
+    "PIDStabilizer",
+    "SlidingModeStabilizer",
+    "Stabilizer",
+]

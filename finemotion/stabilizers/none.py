@@ -1,0 +1,25 @@
+"""No stabilization: the controller's model obeys ``phi_dd = 0``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from finemotion._validation import FloatArray
+from finemotion.stabilizers.stabilizer import Stabilizer
+
+__all__ = ["NoStabilizer"]
+
+
+class NoStabilizer(Stabilizer):
+    """``u_cs = 0``: nothing pulls ``phi`` back; a model error makes it drift."""
+
+    def evaluate(
+        self, phi: FloatArray, phi_dot: FloatArray, state: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        return 0.0 * phi, state
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": "none"}
+
+    def __repr__(self) -> str:
+        return "NoStabilizer()"

@@ -1,0 +1,62 @@
+"""Robust constraint stabilization by sliding modes (paper §5, eq. 29)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from finemotion import _validation as check
+from finemotion._validation import FloatArray
+from finemotion.stabilizers.stabilizer import Stabilizer
+
+__all__ = ["SlidingModeStabilizer"]
+
+
+class SlidingModeStabilizer(Stabilizer):
+    """``S_cs = phi_dot + nu phi``, ``u_cs = -a phi_dot - b sat(S_cs / boundary_layer)``.
+
+    The paper's ``sgn`` is replaced by a saturation inside a boundary layer (DESIGN §6),
+    which removes the chattering of the discontinuous law in continuous time.
+
+    Args:
+        a: damping on ``phi_dot``, >= 0 [1/s].
+        b: switching gain, > 0 [m/s^2].
+        nu: slope of the sliding surface, > 0 [1/s].
+        boundary_layer: width of the saturation, > 0 [m/s].
+    """
+
+    def __init__(self, a: float, b: float, nu: float, boundary_layer: float) -> None:
+        self.a = check.positive(a, "a", allow_zero=True)
+        self.b = check.positive(b, "b")
+        self.nu = check.positive(nu, "nu")
+        self.boundary_layer = check.positive(boundary_layer, "boundary_layer")
+        self._inverse_layer = 1.0 / self.boundary_layer
+
+    def evaluate(
+        self, phi: FloatArray, phi_dot: FloatArray, state: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        if phi.size == 1:
+            # One constraint: scalar arithmetic is several times cheaper than array calls.
+            p, d = float(phi[0]), float(phi_dot[0])
+            s1 = (d + self.nu * p) * self._inverse_layer
+            saturated = -1.0 if s1 < -1.0 else (1.0 if s1 > 1.0 else s1)
+            return np.array([-self.a * d - self.b * saturated]), state
+        s = (phi_dot + self.nu * phi) * self._inverse_layer
+        # sat(s) by two ufuncs (np.clip's dispatch costs more than the arithmetic).
+        return -self.a * phi_dot - self.b * np.minimum(np.maximum(s, -1.0), 1.0), state
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "name": "sliding_mode",
+            "a": self.a,
+            "b": self.b,
+            "nu": self.nu,
+            "boundary_layer": self.boundary_layer,
+        }
+
+    def __repr__(self) -> str:
+        return (
+            f"SlidingModeStabilizer(a={self.a}, b={self.b}, nu={self.nu}, "
+            f"boundary_layer={self.boundary_layer})"
+        )

@@ -1,0 +1,233 @@
+"""Controllers and stabilizers: each law against its formula, written out independently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import finemotion as fm
+from finemotion._scenarios import task_for
+
+
+@pytest.fixture(scope="module")
+def paper_task():
+    return task_for("paper_arm", duration=1.0)
+
+
+@pytest.fixture(scope="module")
+def panda_task():
+    return task_for("panda", duration=1.0)
+
+
+def fine_motion(task, belief=None, **overrides):
+    options = {
+        "Kd": [50.0, 10.0] if task.robot.nv == 2 else 10.0,
+        "Gamma": 5.0,
+        "alpha": 10.0,
+        "lambda_d": 10.0,
+        "stabilizer": fm.SlidingModeStabilizer(10.0, 50.0, 10.0, 0.01),
+    }
+    options.update(overrides)
+    belief = belief or task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    return fm.FineMotionController(belief, task.constraint, task.trajectory, **options)
+
+
+def model_acceleration(robot, theta, q, v, tau):
+    """qdd of the model with parameters theta, from the regressor (linear in theta)."""
+    zero = np.zeros(robot.nv)
+    bias = robot.regressor(q, v, zero) @ theta
+    gravity = robot.regressor(q, zero, zero) @ theta
+    M = np.column_stack([robot.regressor(q, zero, e) @ theta - gravity for e in np.eye(robot.nv)])
+    return np.linalg.solve(M, tau - bias)
+
+
+def near_trajectory(task, rng, t=0.4):
+    s = task.trajectory.evaluate(t)
+    q = task.constraint.project(
+        task.robot.integrate(s.q, 0.02 * rng.standard_normal(task.robot.nv))
+    )
+    return t, q, s.v + 0.05 * rng.standard_normal(task.robot.nv)
+
+
+@pytest.mark.parametrize("which", ["paper", "panda"])
+def test_fine_motion_step_is_the_papers_law(which, paper_task, panda_task, rng):
+    task = paper_task if which == "paper" else panda_task
+    controller = fine_motion(task, Gamma=0.7)
+    belief = controller.model
+    c = fm.Constraint(
+        task.robot,
+        task.constraint.surface,
+        task.constraint.delta,
+        partition=task.constraint.partition,
+    )
+    q1, q2 = list(c.q1_indices), list(c.q2_indices)
+    cfg = controller.config
+    for _ in range(3):
+        t, q, v = near_trajectory(task, rng)
+        z0 = controller.init()
+        z = z0 * (1.0 + 0.01 * rng.standard_normal(z0.size))
+        command, z_dot = controller.step(t, q, v, z)
+        s = task.trajectory.evaluate(t)
+        # Eqs. (16)-(19) with Q and Qdot from the constraint (tested by finite differences).
+        dq1 = (q - s.q)[q1]
+        w = s.v[q1] - cfg.alpha * dq1
+        Q, Qdot = c.Q(q), c.Qdot(q, v)
+        v_r = Q @ w
+        a_r = Qdot @ w + Q @ (s.a[q1] - cfg.alpha * (v[q1] - s.v[q1]))
+        S = v - v_r
+        theta = z[: belief.num_parameters]
+        J = c.jacobian(q)
+        Y_r = belief.slotine_li_regressor(q, v, v_r, a_r)
+        U = Y_r @ theta - cfg.Kd * S - J.T @ cfg.lambda_d
+        np.testing.assert_allclose(command.S, S, atol=1e-10)
+        np.testing.assert_allclose(command.tracking_error, dq1, atol=1e-14)
+        np.testing.assert_allclose(command.tau - J.T @ command.lambda_hat, U, rtol=1e-9, atol=1e-8)
+        np.testing.assert_allclose(
+            z_dot[: belief.num_parameters], -cfg.Gamma * (Y_r.T @ S), rtol=1e-9, atol=1e-9
+        )
+        # lambda_hat makes the controller's own model obey phi_dd = u_cs (Remark 2).
+        qdd = model_acceleration(belief, theta, q, v, command.tau)
+        phi_dd = J @ qdd + c.drift(q, v)
+        np.testing.assert_allclose(phi_dd, command.u_cs, rtol=1e-8, atol=1e-8)
+        expected_u = fm.SlidingModeStabilizer(10.0, 50.0, 10.0, 0.01).evaluate(
+            c.phi(q), J @ v, np.zeros(0)
+        )[0]
+        np.testing.assert_allclose(command.u_cs, expected_u, atol=1e-12)
+        assert command.condition_number == pytest.approx(c.condition_number(q))
+        assert q2 == list(controller.constraint.q2_indices)
+
+
+def test_initial_multiplier_mode_uses_the_fixed_guess(paper_task, rng):
+    controller = fine_motion(paper_task, multiplier="initial")
+    belief = controller.model
+    t, q, v = near_trajectory(paper_task, rng)
+    z = controller.init() * 1.3  # an estimate far from the guess
+    command, _ = controller.step(t, q, v, z)
+    J = paper_task.constraint.jacobian(q)
+    qdd = np.linalg.solve(belief.mass_matrix(q), command.tau - belief.nonlinear_effects(q, v))
+    phi_dd = J @ qdd + paper_task.constraint.drift(q, v)
+    np.testing.assert_allclose(phi_dd, command.u_cs, rtol=1e-8, atol=1e-8)
+
+
+def test_no_adaptation_when_gamma_is_zero(paper_task, rng):
+    controller = fine_motion(paper_task, Gamma=0.0)
+    t, q, v = near_trajectory(paper_task, rng)
+    _, z_dot = controller.step(t, q, v, controller.init())
+    assert np.all(z_dot == 0.0)
+    assert not controller.config.adapts
+
+
+def test_indefinite_model_is_reported(paper_task, rng):
+    controller = fine_motion(paper_task)
+    t, q, v = near_trajectory(paper_task, rng)
+    z = controller.init()
+    z[6] = -50.0  # joint1.Iyy: link 1 with a large negative inertia about its axis
+    with pytest.raises(fm.IndefiniteModelError, match="not positive definite") as info:
+        controller.step(t, q, v, z)
+    assert np.min(info.value.pivots) < 0.0
+
+
+def test_slotine_li_law(paper_task, rng):
+    belief = paper_task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    controller = fm.SlotineLiController(
+        belief, paper_task.trajectory, Kd=[50, 10], Gamma=5.0, Lambda=10.0
+    )
+    t, q, v = near_trajectory(paper_task, rng)
+    z = controller.init()
+    command, z_dot = controller.step(t, q, v, z)
+    s = paper_task.trajectory.evaluate(t)
+    e = q - s.q
+    v_r = s.v - 10.0 * e
+    a_r = s.a - 10.0 * (v - s.v)
+    S = v - v_r
+    Y_r = belief.slotine_li_regressor(q, v, v_r, a_r)
+    np.testing.assert_allclose(command.tau, Y_r @ z - np.array([50.0, 10.0]) * S, rtol=1e-10)
+    np.testing.assert_allclose(z_dot, -5.0 * (Y_r.T @ S), rtol=1e-10, atol=1e-12)
+    assert command.lambda_hat.size == 0
+    assert np.isnan(command.condition_number)
+
+
+def test_computed_torque_law_and_poles(paper_task, rng):
+    assert fm.gains_from_poles((-240, -250)) == (60000.0, 490.0)
+    belief = paper_task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    controller = fm.ComputedTorqueController(belief, paper_task.trajectory, poles=(-240, -250))
+    np.testing.assert_array_equal(controller.config.Kp, [60000.0, 60000.0])
+    t, q, v = near_trajectory(paper_task, rng)
+    command, _ = controller.step(t, q, v, controller.init())
+    s = paper_task.trajectory.evaluate(t)
+    a = s.a - 490.0 * (v - s.v) - 60000.0 * (q - s.q)
+    expected = belief.mass_matrix(q) @ a + belief.nonlinear_effects(q, v)
+    np.testing.assert_allclose(command.tau, expected, rtol=1e-10)
+
+
+def test_stabilizer_laws():
+    phi, phi_dot = np.array([0.002]), np.array([-0.03])
+    u, rate = fm.BaumgarteStabilizer(10, 50).evaluate(phi, phi_dot, np.zeros(0))
+    assert u[0] == pytest.approx(-60 * -0.03 - 500 * 0.002)
+    sliding = fm.SlidingModeStabilizer(10, 50, 10, 0.01)
+    u, _ = sliding.evaluate(phi, phi_dot, np.zeros(0))
+    s = (-0.03 + 10 * 0.002) / 0.01  # = -1: at the saturation
+    assert u[0] == pytest.approx(-10 * -0.03 - 50 * max(-1.0, min(1.0, s)))
+    u_inside, _ = sliding.evaluate(np.array([0.0]), np.array([0.004]), np.zeros(0))
+    assert u_inside[0] == pytest.approx(-10 * 0.004 - 50 * 0.4)
+    two = sliding.evaluate(np.array([0.0, 0.01]), np.array([0.004, 0.0]), np.zeros(0))[0]
+    np.testing.assert_allclose(two, [-10 * 0.004 - 50 * 0.4, -50.0])
+    pid = fm.PIDStabilizer(kp=100, ki=10, kd=20)
+    u, rate = pid.evaluate(phi, phi_dot, np.array([0.5]))
+    assert u[0] == pytest.approx(-100 * 0.002 - 10 * 0.5 - 20 * -0.03)
+    np.testing.assert_array_equal(rate, phi)
+    assert pid.initial_state(2).shape == (2,)
+    u, _ = fm.NoStabilizer().evaluate(phi, phi_dot, np.zeros(0))
+    assert u[0] == 0.0
+
+
+def test_controller_errors(paper_task, panda_task):
+    belief = paper_task.robot
+    traj = paper_task.trajectory
+    stab = fm.BaumgarteStabilizer(10, 50)
+    common = {"Gamma": 5.0, "alpha": 10.0, "lambda_d": 10.0, "stabilizer": stab}
+    with pytest.raises(fm.ConfigError, match=r"Kd must have every diagonal entry > 0"):
+        fm.FineMotionController(belief, paper_task.constraint, traj, Kd=[50, 0], **common)
+    with pytest.raises(fm.InvalidArrayError, match=r"Kd must have shape \(2,\)"):
+        fm.FineMotionController(belief, paper_task.constraint, traj, Kd=[1, 2, 3], **common)
+    with pytest.raises(fm.ConfigError, match="Gamma must have every diagonal entry >= 0"):
+        fm.FineMotionController(
+            belief, paper_task.constraint, traj, Kd=50, **{**common, "Gamma": -1.0}
+        )
+    with pytest.raises(fm.ConfigError, match="must be diagonal"):
+        fm.FineMotionController(belief, paper_task.constraint, traj, Kd=[[1, 1], [0, 1]], **common)
+    with pytest.raises(
+        fm.ConfigError, match=r"multiplier must be one of \('estimate', 'initial'\)"
+    ):
+        fm.FineMotionController(
+            belief, paper_task.constraint, traj, Kd=50, multiplier="true", **common
+        )
+    with pytest.raises(fm.ConfigError, match="stabilizer must be a finemotion Stabilizer"):
+        fm.FineMotionController(
+            belief, paper_task.constraint, traj, Kd=50, **{**common, "stabilizer": "sliding"}
+        )
+    with pytest.raises(fm.ConfigError, match=r"constraint must be a finemotion\.Constraint"):
+        fm.FineMotionController(belief, "mirror", traj, Kd=50, **common)
+    with pytest.raises(fm.ConfigError, match="trajectory is for an arm"):
+        fm.FineMotionController(
+            belief, paper_task.constraint, panda_task.trajectory, Kd=50, **common
+        )
+    off = fm.Constraint(belief, fm.PlaneSurface([1.25, 0, 0], [-1, 0, 0]), 0.001, partition=[0])
+    with pytest.raises(fm.ConfigError, match="off the growth surface"):
+        fm.FineMotionController(belief, off, traj, Kd=50, **common)
+    with pytest.raises(fm.ConfigError, match=r"model must be a finemotion\.Robot"):
+        fm.SlotineLiController("arm", traj, Kd=1, Gamma=1, Lambda=1)
+    with pytest.raises(fm.ConfigError, match="Lambda must have every diagonal entry > 0"):
+        fm.SlotineLiController(belief, traj, Kd=1, Gamma=1, Lambda=0)
+    with pytest.raises(fm.ConfigError, match="poles must be two negative"):
+        fm.ComputedTorqueController(belief, traj, poles=(-1, 2))
+    with pytest.raises(fm.ConfigError, match="either Kp and Kv, or poles"):
+        fm.ComputedTorqueController(belief, traj, Kp=1, Kv=1, poles=(-1, -2))
+    with pytest.raises(fm.ConfigError, match="give Kp and Kv"):
+        fm.ComputedTorqueController(belief, traj, Kp=1)
+    with pytest.raises(fm.ConfigError, match="b must be finite and > 0"):
+        fm.BaumgarteStabilizer(1, 0)
+    with pytest.raises(fm.ConfigError, match="boundary_layer"):
+        fm.SlidingModeStabilizer(1, 1, 1, 0)
+    with pytest.raises(fm.ConfigError, match="kp"):
+        fm.PIDStabilizer(0, 1, 1)

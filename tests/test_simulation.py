@@ -1,0 +1,422 @@
+"""Plants, the simulation loop and results: the theory's claims and the loop's bookkeeping."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import load
+
+import finemotion as fm
+from finemotion._scenarios import task_for
+
+
+class ZeroTorque(fm.Controller):
+    """A test-only controller: no torque at all."""
+
+    def init(self):
+        return np.zeros(0)
+
+    def step(self, t, q, v, z):
+        zero = np.zeros(self.model.nv)
+        return fm.Command(zero, zero[:0], zero[:0], zero, zero, float("nan")), z
+
+    def describe(self):
+        return {"name": "zero"}
+
+
+@pytest.fixture(scope="module")
+def paper_task():
+    return task_for("paper_arm", duration=3.0)
+
+
+@pytest.fixture(scope="module")
+def behind(paper_task):
+    """The paper's start: on the growth surface, behind the desired point."""
+    q_d0 = paper_task.trajectory.evaluate(0.0).q
+    return paper_task.constraint.project(q_d0 + np.array([-0.1, 0.0]))
+
+
+def fine_motion(task, belief, stabilizer, **overrides):
+    options = {"Kd": [50.0, 10.0], "Gamma": 5.0, "alpha": 10.0, "lambda_d": 10.0}
+    options.update(overrides)
+    return fm.FineMotionController(
+        belief, task.constraint, task.trajectory, stabilizer=stabilizer, **options
+    )
+
+
+SLIDING = fm.SlidingModeStabilizer(10.0, 50.0, 10.0, 0.01)
+BAUMGARTE = fm.BaumgarteStabilizer(10.0, 50.0)
+
+
+# ---------------------------------------------------------------- plants
+
+
+def test_free_plant_is_the_forward_dynamics_with_the_push(paper, rng):
+    arm = paper.with_damping([0.3, 0.1])
+
+    def push(t, x, xdot):
+        return np.array([20.0, 0.0, -5.0 * t])
+
+    plant = fm.FreePlant(arm, external_force=push)
+    q, v, tau = rng.uniform(-1, 1, 2), rng.standard_normal(2), rng.standard_normal(2)
+    qdd, lam = plant.acceleration(0.5, q, v, tau)
+    J = arm.tool_jacobian(q)
+    np.testing.assert_allclose(
+        qdd, arm.forward_dynamics(q, v, tau + J.T @ push(0.5, None, None)), atol=1e-12
+    )
+    assert lam.size == 0
+    free = fm.FreePlant(arm)
+    np.testing.assert_allclose(
+        free.acceleration(0.0, q, v, tau)[0], arm.forward_dynamics(q, v, tau), atol=1e-12
+    )
+    with pytest.raises(fm.ConfigError, match="external_force must be callable"):
+        fm.FreePlant(arm, external_force=20.0)
+    bad = fm.FreePlant(arm, external_force=lambda t, x, xdot: [1.0, 2.0])
+    with pytest.raises(fm.ConfigError, match=r"finite force of shape \(3,\)"):
+        bad.acceleration(0.0, q, v, tau)
+
+
+def test_constrained_plant_holds_the_constraint(paper_task, rng):
+    arm = paper_task.robot
+    plant = fm.ConstrainedPlant(arm, paper_task.constraint, baumgarte=(20.0, 30.0))
+    c = paper_task.constraint
+    q = c.project(paper_task.trajectory.evaluate(0.5).q + 0.01)
+    v = rng.standard_normal(2)
+    tau = rng.standard_normal(2) * 10
+    qdd, lam = plant.acceleration(0.0, q, v, tau)
+    J = c.jacobian(q)
+    phi_dd = J @ qdd + c.drift(q, v)
+    np.testing.assert_allclose(phi_dd, -50.0 * (J @ v) - 600.0 * c.phi(q), atol=1e-9)
+    M, n = arm.mass_matrix(q), arm.nonlinear_effects(q, v)
+    np.testing.assert_allclose(M @ qdd + n, tau + J.T @ lam, atol=1e-9)
+    with pytest.raises(fm.ConfigError, match=r"baumgarte must be a pair"):
+        fm.ConstrainedPlant(arm, c, baumgarte=(1.0,))
+    with pytest.raises(fm.ConfigError, match=r"must be a finemotion\.Constraint"):
+        fm.ConstrainedPlant(arm, "mirror")
+
+
+@pytest.mark.slow
+def test_free_arm_without_torque_conserves_energy(paper_task):
+    arm = paper_task.robot
+    q0 = np.array([0.3, -0.5])
+    result = fm.simulate(
+        fm.FreePlant(arm), ZeroTorque(arm, paper_task.trajectory), duration=3.0, dt=1e-4, q0=q0
+    )
+    assert result.completed
+    model = arm.model
+    data = model.createData()
+
+    def energy(q, v):
+        return pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(
+            model, data, q
+        )
+
+    energies = np.array([energy(q, v) for q, v in zip(result.q, result.v, strict=True)])
+    swing = np.abs(result.v).max()
+    assert swing > 1.0  # the arm really falls and swings
+    assert np.abs(energies - energies[0]).max() <= 1e-8 * abs(energies[0])
+
+
+# ---------------------------------------------------------------- the theory (ideal plant)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper_arm", "ur5"])
+def test_ideal_plant_lyapunov_function_never_increases(name):
+    if name == "paper_arm":
+        task = task_for("paper_arm", duration=2.0)
+        gains = {"Kd": [50.0, 10.0], "Gamma": 5.0}
+    else:
+        robot = load("ur5")
+        table = fm.PlaneSurface([0.0, 0.0, 0.15], [0.0, 0.0, 1.0])
+        constraint = fm.Constraint(robot, table, 0.005)
+        path = fm.slide_on_plane(
+            table, 0.005, [0.45, 0.1, 0.0], [0.0, 1.0, 0.0], speed=0.1, ramp_time=0.5
+        )
+        traj = fm.plan_on_surface(
+            constraint, path, duration=2.0, q_guess=[0.0, -1.2, 1.6, -1.97, -1.57, 0.0]
+        )
+        task = type("Task", (), {"robot": robot, "constraint": constraint, "trajectory": traj})
+        gains = {"Kd": 10.0, "Gamma": 0.5}
+    belief = task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    controller = fm.FineMotionController(
+        belief,
+        task.constraint,
+        task.trajectory,
+        alpha=10.0,
+        lambda_d=10.0,
+        stabilizer=SLIDING,
+        **gains,
+    )
+    q0 = task.constraint.project(
+        task.robot.integrate(task.trajectory.evaluate(0.0).q, np.full(task.robot.nv, -0.05))
+    )
+    plant = fm.ConstrainedPlant(task.robot, task.constraint)
+    result = fm.simulate(plant, controller, duration=2.0, dt=1e-3, q0=q0)
+    assert result.completed, result.message
+    V = result.V
+    assert np.all(np.isfinite(V))
+    assert np.diff(V).max() <= 1e-9 * V[0]  # never increases beyond integration error
+    assert V[-1] < 0.9 * V[0]
+    e = np.abs(result.tracking_error)
+    assert e[-1].max() < 0.05 * e[0].max()  # q1 tracking error tends to zero
+    assert np.abs(result.theta_hat).max() < 10 * np.abs(belief.parameters).max()
+    assert np.all(np.isfinite(result.plant_multiplier))
+    assert np.abs(result.plant_multiplier).max() < 1e4
+    assert result.max_abs_phi() < 1e-9
+
+
+# ---------------------------------------------------------------- free plant, the paper's task
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stabilizer", [SLIDING, BAUMGARTE], ids=["sliding", "baumgarte"])
+@pytest.mark.parametrize(
+    "options",
+    [{"Gamma": 0.0}, {"multiplier": "initial"}],
+    ids=["no-adaptation", "adapting-multiplier-from-the-exact-guess"],
+)
+def test_exact_model_keeps_the_tool_on_the_growth_surface(paper_task, behind, stabilizer, options):
+    # The multiplier comes from the exact model (adaptation would move the estimate away).
+    controller = fine_motion(paper_task, paper_task.robot, stabilizer, **options)
+    # Continuous control: the sliding mode's boundary layer has a gain b / eps = 5000 1/s,
+    # which RK4 integrates stably only for dt < 2.8 / 5000 s.
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot), controller, duration=1.0, dt=2e-4, q0=behind
+    )
+    assert result.completed
+    assert result.max_abs_phi() < 1e-6
+    assert result.first_contact_time() is None
+    start = np.linalg.norm(result.cartesian_error[0])
+    assert start == pytest.approx(0.1, abs=0.02)
+    assert result.final_tracking_error() < 0.1 * start
+
+
+@pytest.mark.slow
+def test_sliding_mode_beats_baumgarte_with_wrong_inertias(paper_task, behind):
+    belief = paper_task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    plant = fm.FreePlant(paper_task.robot)
+    runs = {
+        name: fm.simulate(
+            plant, fine_motion(paper_task, belief, stab), duration=1.5, dt=2e-4, q0=behind
+        )
+        for name, stab in (("sliding", SLIDING), ("baumgarte", BAUMGARTE))
+    }
+    assert runs["sliding"].max_abs_phi() < runs["baumgarte"].max_abs_phi()
+    assert runs["sliding"].max_abs_phi() < 1e-3  # within the paper's 1 mm
+    assert runs["sliding"].first_contact_time() is None
+
+
+@pytest.mark.slow
+def test_computed_torque_with_the_exact_model_tracks(paper_task):
+    s0 = paper_task.trajectory.evaluate(0.0)
+    controller = fm.ComputedTorqueController(
+        paper_task.robot, paper_task.trajectory, poles=(-240, -250)
+    )
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot),
+        controller,
+        duration=3.0,
+        dt=1e-3,
+        q0=s0.q,
+        v0=s0.v,
+        task=paper_task.constraint,
+    )
+    assert result.completed
+    assert np.abs(result.joint_error).max() < 1e-6
+    assert np.linalg.norm(result.cartesian_error, axis=1).max() < 1e-6
+    assert np.isnan(result.V).all()
+
+
+@pytest.mark.slow
+def test_rk4_and_scipy_agree_and_sampled_control_is_close(paper_task, behind):
+    belief = paper_task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    controller = fine_motion(paper_task, belief, BAUMGARTE)
+    plant = fm.FreePlant(paper_task.robot)
+    rk4 = fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=behind)
+    dop = fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=behind, integrator="dop853")
+    assert dop.completed
+    np.testing.assert_allclose(rk4.t, dop.t)
+    assert np.abs(rk4.q - dop.q).max() < 1e-7
+    assert np.abs(rk4.theta_hat - dop.theta_hat).max() < 1e-6
+    sampled = fm.simulate(plant, controller, duration=1.0, dt=1e-4, q0=behind, control_period=1e-3)
+    assert sampled.completed
+    assert sampled.t.size == 10001
+    fine = fm.simulate(plant, controller, duration=1.0, dt=1e-4, q0=behind)
+    assert np.linalg.norm(sampled.x - fine.x, axis=1).max() < 1e-3
+    assert abs(sampled.max_abs_phi() - fine.max_abs_phi()) < 1e-3
+    held = fm.simulate(
+        plant, controller, duration=0.2, dt=1e-3, q0=behind, control_period=2e-3, integrator="rk45"
+    )
+    assert held.completed
+    np.testing.assert_array_equal(held.tau[0], held.tau[1])  # held over the period
+
+
+# ---------------------------------------------------------------- statuses keep what was computed
+
+
+def test_divergence_ends_the_run_and_keeps_the_samples(paper_task):
+    s0 = paper_task.trajectory.evaluate(0.0)
+    wild = fm.ComputedTorqueController(paper_task.robot, paper_task.trajectory, Kp=1e9, Kv=1e5)
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot),
+        wild,
+        duration=1.0,
+        dt=1e-3,
+        q0=s0.q + 0.01,
+        task=paper_task.constraint,
+    )
+    assert result.status == "diverged"
+    assert "diverged" in result.message
+    assert 1 <= result.t.size < 1001
+    for name in ("q", "v", "tau", "x", "phi", "clearance", "joint_error"):
+        assert getattr(result, name).shape[0] == result.t.size
+    assert np.isfinite(result.q).all()
+
+
+def test_singular_decomposition_ends_the_run(paper_task, behind):
+    # With joint 1 as q2, J2 (joint 1's column of J_phi) nearly vanishes half-way along the
+    # slide; a strict threshold makes that a singular decomposition.
+    named = fm.Constraint(
+        paper_task.robot,
+        paper_task.constraint.surface,
+        0.001,
+        partition=["joint1"],
+        max_condition=10.0,
+    )
+    controller = fm.FineMotionController(
+        paper_task.robot,
+        named,
+        paper_task.trajectory,
+        Kd=[50, 10],
+        Gamma=5.0,
+        alpha=10.0,
+        lambda_d=10.0,
+        stabilizer=BAUMGARTE,
+    )
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot), controller, duration=3.0, dt=1e-3, q0=behind
+    )
+    assert result.status == "singular"
+    assert "near singular" in result.message
+    assert 0.5 < result.t[-1] < 2.5
+    assert result.condition_number.max() <= named.max_condition
+    assert result.condition_number[-1] > 3 * result.condition_number[0]
+
+
+def test_indefinite_model_ends_the_run(paper_task, behind):
+    theta = paper_task.robot.parameters
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING, Gamma=2e4)
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot), controller, duration=1.0, dt=1e-3, q0=behind
+    )
+    assert result.status in {"indefinite_model", "diverged"}
+    assert result.t.size < 1001
+    assert theta.size == result.theta_hat.shape[1]
+
+
+# ---------------------------------------------------------------- results
+
+
+def synthetic_result(t, clearance, phi_dot, tau):
+    n = t.size
+    zeros = np.zeros((n, 2))
+    return fm.SimulationResult(
+        t=t,
+        q=zeros,
+        v=zeros,
+        tau=tau,
+        q_desired=zeros,
+        joint_error=zeros,
+        S=zeros,
+        tracking_error=zeros[:, :1],
+        lambda_hat=zeros[:, :1],
+        u_cs=zeros[:, :1],
+        plant_multiplier=zeros[:, :0],
+        theta_hat=zeros[:, :0],
+        phi=clearance - 0.001,
+        phi_dot=phi_dot,
+        clearance=clearance,
+        x=np.zeros((n, 3)),
+        x_desired=np.zeros((n, 3)),
+        cartesian_error=np.full((n, 3), 0.001),
+        V=np.full(n, np.nan),
+        condition_number=np.ones(n),
+        delta=0.001,
+        status="completed",
+    )
+
+
+def test_result_metrics():
+    t = np.linspace(0.0, 1.0, 11)
+    speed = -0.01
+    clearance = (0.005 + speed * (t - 0.1)).reshape(-1, 1)  # crosses 0 at t = 0.6
+    tau = np.column_stack([np.sin(t), 2 * np.ones_like(t)])
+    result = synthetic_result(t, clearance, np.full((11, 1), speed), tau)
+    assert result.first_contact_time() == pytest.approx(0.6, abs=1e-12)
+    assert result.max_penetration() == pytest.approx(0.004)
+    assert result.max_band_error(after=0.5) == pytest.approx(0.005)
+    assert result.max_abs_phi() == pytest.approx(0.005)
+    np.testing.assert_allclose(result.rms_torque(), [np.sqrt(np.mean(np.sin(t) ** 2)), 2.0])
+    assert result.torque_variation() == pytest.approx(np.abs(np.diff(np.sin(t))).sum())
+    assert result.final_tracking_error() == pytest.approx(np.sqrt(3) * 0.001)
+    curved = synthetic_result(t, (0.3 - t**2).reshape(-1, 1), (-2 * t).reshape(-1, 1), tau)
+    assert curved.first_contact_time() == pytest.approx(np.sqrt(0.3), abs=1e-12)
+    never = synthetic_result(t, np.full((11, 1), 0.001), np.zeros((11, 1)), tau)
+    assert never.first_contact_time() is None
+    assert never.max_penetration() == 0.0
+    summary = result.summary()
+    assert summary["first_contact_s"] == pytest.approx(0.6)
+    with pytest.raises(fm.ConfigError, match="status must be one of"):
+        synthetic_result(t, clearance, clearance, tau).__class__(
+            **{**result.as_dict(), "status": "exploded"}
+        )
+
+
+def test_save_and_load_round_trip(paper_task, behind, tmp_path):
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING)
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot), controller, duration=0.05, dt=1e-3, q0=behind
+    )
+    path = result.save(tmp_path / "run")
+    assert path.suffix == ".npz"
+    again = fm.SimulationResult.load(path)
+    for name, value in result.as_dict().items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(getattr(again, name), value)
+    assert again.config["controller"]["name"] == "fine_motion"
+    assert again.config["controller"]["stabilizer"]["name"] == "sliding_mode"
+    assert again.status == result.status
+    assert again.delta == 0.001
+
+
+def test_progress_bar(paper_task, behind, capsys):
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING)
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot), controller, duration=0.3, dt=1e-3, q0=behind, progress=True
+    )
+    assert result.completed
+    assert "300/300" in capsys.readouterr().err
+
+
+def test_simulate_errors(paper_task, behind):
+    plant = fm.FreePlant(paper_task.robot)
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING)
+    with pytest.raises(
+        fm.ConfigError, match=r"integrator must be one of \('rk4', 'rk45', 'dop853'\)"
+    ):
+        fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=behind, integrator="euler")
+    with pytest.raises(fm.ConfigError, match="whole multiple of dt"):
+        fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=behind, control_period=1.5e-3)
+    with pytest.raises(fm.ConfigError, match="whole number of steps"):
+        fm.simulate(plant, controller, duration=1.0005, dt=1e-3, q0=behind)
+    with pytest.raises(fm.InvalidArrayError, match=r"q0 must have shape \(2,\)"):
+        fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=[0.0])
+    with pytest.raises(fm.ConfigError, match="must be a finemotion Plant"):
+        fm.simulate("plant", controller, duration=1.0, dt=1e-3, q0=behind)
+    ur5 = load("ur5")
+    with pytest.raises(fm.ConfigError, match="controller's model has nq = 2"):
+        fm.simulate(fm.FreePlant(ur5), controller, duration=1.0, dt=1e-3, q0=np.zeros(6))
+    with pytest.raises(fm.ConfigError, match=r"task must be a finemotion\.Constraint"):
+        fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=behind, task="mirror")
