@@ -36,7 +36,9 @@ class SimulationResult:
         lambda_hat, u_cs: (T, m) the controller's multiplier and stabilizer output
             (m = 0 for the baselines).
         plant_multiplier: (T, m) the ideal plant's multiplier (m = 0 for a free plant).
-        theta_hat: (T, p) the parameter estimate (p = 0 when not adapting).
+        theta_hat: (T, p) the parameter estimate (p = 0 for computed torque).
+        controller_state: (T, nz) the controller's whole state ``z`` (``theta_hat``
+            followed by any stabilizer state), enough to replay any step.
         phi, phi_dot: (T, m) the growth-surface constraint and its rate [m, m/s].
         clearance: (T, m) signed distance from the tool point to the real object [m].
         x, x_desired, cartesian_error: (T, 3) the tool point, its desired position and
@@ -61,6 +63,7 @@ class SimulationResult:
     u_cs: FloatArray
     plant_multiplier: FloatArray
     theta_hat: FloatArray
+    controller_state: FloatArray
     phi: FloatArray
     phi_dot: FloatArray
     clearance: FloatArray

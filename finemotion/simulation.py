@@ -193,6 +193,7 @@ class _Log:
         )
         self.nq, self.nv = nq, nv
         self.p = controller.num_parameters
+        self.nz = controller.init().size
         self.plant_m = plant.multiplier_size
         self.rows: list[tuple[float, FloatArray, FloatArray, FloatArray, Command, FloatArray]] = []
 
@@ -226,6 +227,7 @@ class _Log:
             "q": column([r[1] for r in rows], self.nq),
             "v": column([r[2] for r in rows], self.nv),
             "theta": column([r[3][: self.p] for r in rows], self.p),
+            "z": column([r[3] for r in rows], self.nz),
             "tau": column([r[4].tau for r in rows], self.nv),
             "S": column([r[4].S for r in rows], self.nv),
             "e": column([r[4].tracking_error for r in rows], self.k),
@@ -494,6 +496,7 @@ def _measure(
         u_cs=logs["u"],
         plant_multiplier=logs["plant_lam"],
         theta_hat=logs["theta"],
+        controller_state=logs["z"],
         phi=phi,
         phi_dot=phi_dot,
         clearance=clearance,

@@ -145,3 +145,27 @@ def test_importing_starts_nothing_and_reads_no_environment():
     source = "\n".join(p.read_text() for p in (REPO / "finemotion").rglob("*.py"))
     assert "os.environ" not in source
     assert "getenv" not in source
+
+
+@pytest.mark.slow
+def test_readme_examples_run(tmp_path, monkeypatch):
+    blocks = re.findall(r"```python\n(.*?)```", README, re.S)
+    assert len(blocks) >= 2
+    monkeypatch.chdir(tmp_path)
+    namespace: dict[str, object] = {}
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), namespace)
+    assert (tmp_path / "arm_with_camera.urdf").is_file()
+    result = namespace["result"]
+    assert result.completed
+    assert result.first_contact_time() is None
+    assert result.max_band_error(after=0.5) < 1e-3
+
+
+def test_readme_command_table_names_every_subcommand():
+    from finemotion.cli import build_parser
+
+    parser = build_parser()
+    commands = set(parser._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
+    table = README.split("## Command line")[1].split("\n## ")[0]
+    assert {c for c in commands if f"`finemotion {c}" in table} == commands

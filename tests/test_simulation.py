@@ -335,6 +335,7 @@ def synthetic_result(t, clearance, phi_dot, tau):
         u_cs=zeros[:, :1],
         plant_multiplier=zeros[:, :0],
         theta_hat=zeros[:, :0],
+        controller_state=zeros[:, :0],
         phi=clearance - 0.001,
         phi_dot=phi_dot,
         clearance=clearance,
@@ -389,6 +390,12 @@ def test_save_and_load_round_trip(paper_task, behind, tmp_path):
     assert again.config["controller"]["stabilizer"]["name"] == "sliding_mode"
     assert again.status == result.status
     assert again.delta == 0.001
+    # The logged state replays the logged command exactly.
+    k = 17
+    command, _ = controller.step(
+        float(result.t[k]), result.q[k], result.v[k], result.controller_state[k]
+    )
+    np.testing.assert_allclose(command.tau, result.tau[k], rtol=1e-12, atol=1e-12)
 
 
 def test_progress_bar(paper_task, behind, capsys):
