@@ -54,6 +54,7 @@ from finemotion.stabilizers import (
     BaumgarteStabilizer,
     NoStabilizer,
     PIDStabilizer,
+    SampledSlidingModeStabilizer,
     SlidingModeStabilizer,
     Stabilizer,
 )
@@ -139,6 +140,7 @@ __all__ = [
     "RestToRest",
     "Robot",
     "SampledJointTrajectory",
+    "SampledSlidingModeStabilizer",
     "SequencePath",
     "SimulationDivergedError",
     "SimulationResult",

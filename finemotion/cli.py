@@ -77,6 +77,25 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from finemotion.reproduce import reproduce
+
+    summary = reproduce(args.out, quick=args.quick, progress=not args.json, workers=args.workers)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(f"wrote {args.out}/summary.json, {args.out}/report.md and figures")
+    for name, run in summary["runs"].items():
+        contact = run["first_contact_s"]
+        print(
+            f"  {name:<34} contact {'none' if contact is None else f'{contact:.3f} s':>9}  "
+            f"max |phi| {1e3 * run['max_abs_phi_m']:8.3f} mm  {run['status']}"
+        )
+    for claim in summary["claims"]:
+        print(f"  [{claim['verdict']}] {claim['claim']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``finemotion`` command."""
     parser = argparse.ArgumentParser(
@@ -95,6 +114,15 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--tool-frame", default=None, help="the frame carrying the tool")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(run=_info)
+
+    repro = sub.add_parser(
+        "reproduce", help="rerun the paper's study and report where it agrees and where not"
+    )
+    repro.add_argument("--out", default="results", help="output directory (default ./results)")
+    repro.add_argument("--quick", action="store_true", help="a short sensitivity grid")
+    repro.add_argument("--json", action="store_true", help="also print the summary as JSON")
+    repro.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    repro.set_defaults(run=_reproduce)
 
     bench = sub.add_parser("bench", help="time the hot calls beside the bare Pinocchio calls")
     bench.add_argument("--json", action="store_true", help="print JSON")

@@ -25,7 +25,7 @@ def test_readme_gives_exactly_two_setup_commands():
     main, tests = _block_after("main-command"), _block_after("test-command")
     assert len(main) == 1
     assert len(tests) == 1
-    assert "finemotion info" in main[0]
+    assert "finemotion reproduce" in main[0]
     assert "pytest" in tests[0]
     section = README.split("## Set up on a fresh machine")[1].split("\n## ")[0]
     assert section.count("```bash") == 2

@@ -3,6 +3,7 @@
 from finemotion.stabilizers.baumgarte import BaumgarteStabilizer
 from finemotion.stabilizers.none import NoStabilizer
 from finemotion.stabilizers.pid import PIDStabilizer
+from finemotion.stabilizers.sampled_sliding_mode import SampledSlidingModeStabilizer
 from finemotion.stabilizers.sliding_mode import SlidingModeStabilizer
 from finemotion.stabilizers.stabilizer import Stabilizer
 
@@ -10,6 +11,7 @@ __all__ = [
     "BaumgarteStabilizer",
     "NoStabilizer",
     "PIDStabilizer",
+    "SampledSlidingModeStabilizer",
     "SlidingModeStabilizer",
     "Stabilizer",
 ]

@@ -1,0 +1,168 @@
+"""Plots of simulation results (matplotlib): one result or several to compare.
+
+Every function takes a result or a mapping ``{label: result}``, draws on ``ax`` (a new
+figure when ``None``), and returns the axes. One colour per label, the same in every
+plot of a call. Import costs nothing until a function is called.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from finemotion.results import SimulationResult
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+__all__ = [
+    "controller_colours",
+    "plot_clearance",
+    "plot_joint_errors",
+    "plot_lyapunov",
+    "plot_torques",
+    "plot_tracking_error",
+]
+
+Results = SimulationResult | Mapping[str, SimulationResult]
+
+_PALETTE = {
+    "computed_torque": "#d62728",
+    "slotine_li": "#ff7f0e",
+    "fine_motion_baumgarte": "#9467bd",
+    "fine_motion_sliding": "#1f77b4",
+    "fine_motion_sampled_sliding": "#2ca02c",
+}
+
+
+def controller_colours(labels: list[str]) -> dict[str, str]:
+    """A fixed colour per controller (by run name prefix), then matplotlib's cycle."""
+    cycle = ["#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
+    colours = {}
+    spare = iter(cycle * 4)
+    for label in labels:
+        match = next((c for k, c in _PALETTE.items() if label.startswith(k)), None)
+        colours[label] = match if match is not None else next(spare)
+    return colours
+
+
+def _as_mapping(results: Results) -> dict[str, SimulationResult]:
+    if isinstance(results, SimulationResult):
+        name = str(results.config.get("controller", {}).get("name", "run"))
+        return {name: results}
+    return dict(results)
+
+
+def _axes(ax: Axes | None) -> Axes:
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt
+
+    return plt.figure(figsize=(7, 3.5)).add_subplot()
+
+
+def _style(kwargs: dict[str, Any], label: str, colour: str) -> dict[str, Any]:
+    return {"color": colour, "label": label, "linewidth": 1.2, **kwargs}
+
+
+def plot_clearance(
+    results: Results, *, ax: Axes | None = None, band: bool = True, **kwargs: Any
+) -> Axes:
+    """Clearance to the real surface vs time [mm], with the object (0) and the band.
+
+    The band is ``[0, 2 delta]``: within ``delta`` of the growth surface. Contact shows
+    as the curve going below zero.
+    """
+    runs = _as_mapping(results)
+    ax = _axes(ax)
+    colours = controller_colours(list(runs))
+    delta = np.nan
+    for label, r in runs.items():
+        if r.clearance.shape[1]:
+            ax.plot(r.t, 1e3 * r.clearance.min(axis=1), **_style(kwargs, label, colours[label]))
+            delta = r.delta
+    ax.axhline(0.0, color="black", linewidth=1.5, label="object surface")
+    if band and np.isfinite(delta):
+        ax.axhspan(
+            0.0,
+            2e3 * delta,
+            color="0.85",
+            zorder=0,
+            label=f"band (growth surface ± {1e3 * delta:g} mm)",
+        )
+        ax.axhline(1e3 * delta, color="0.5", linestyle="--", linewidth=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("clearance [mm]")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_tracking_error(
+    results: Results, *, axis: int = 2, ax: Axes | None = None, **kwargs: Any
+) -> Axes:
+    """Cartesian tracking error of the tool point along one axis (Z by default) [mm]."""
+    runs = _as_mapping(results)
+    ax = _axes(ax)
+    colours = controller_colours(list(runs))
+    for label, r in runs.items():
+        ax.plot(r.t, 1e3 * r.cartesian_error[:, axis], **_style(kwargs, label, colours[label]))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"tracking error along {'XYZ'[axis]} [mm]")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_torques(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """Joint torques vs time [N m]; joints drawn solid, dashed, dotted, ..."""
+    runs = _as_mapping(results)
+    ax = _axes(ax)
+    colours = controller_colours(list(runs))
+    styles = ["-", "--", ":", "-."]
+    for label, r in runs.items():
+        for j in range(r.tau.shape[1]):
+            ax.plot(
+                r.t,
+                r.tau[:, j],
+                linestyle=styles[j % len(styles)],
+                **_style(kwargs, f"{label} joint {j + 1}", colours[label]),
+            )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("torque [N m]")
+    ax.legend(fontsize="x-small", ncol=2)
+    return ax
+
+
+def plot_joint_errors(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """Joint tracking errors ``q - q_d`` vs time [rad]."""
+    runs = _as_mapping(results)
+    ax = _axes(ax)
+    colours = controller_colours(list(runs))
+    styles = ["-", "--", ":", "-."]
+    for label, r in runs.items():
+        for j in range(r.joint_error.shape[1]):
+            ax.plot(
+                r.t,
+                r.joint_error[:, j],
+                linestyle=styles[j % len(styles)],
+                **_style(kwargs, f"{label} joint {j + 1}", colours[label]),
+            )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("joint error [rad]")
+    ax.legend(fontsize="x-small", ncol=2)
+    return ax
+
+
+def plot_lyapunov(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """``V(t)`` of eq. (20) (fine-motion runs), log scale."""
+    runs = _as_mapping(results)
+    ax = _axes(ax)
+    colours = controller_colours(list(runs))
+    for label, r in runs.items():
+        if np.isfinite(r.V).any():
+            ax.semilogy(r.t, r.V, **_style(kwargs, label, colours[label]))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("V [J]")
+    ax.legend(fontsize="small")
+    return ax
