@@ -1,0 +1,38 @@
+"""Every notebook runs top to bottom in a real Jupyter kernel (``python3``)."""
+
+from __future__ import annotations
+
+import nbformat
+import pytest
+from helpers import REPO
+from nbclient import NotebookClient
+
+NOTEBOOKS = sorted((REPO / "notebooks").glob("*.ipynb"))
+
+
+def _text(cell) -> str:
+    return "".join(
+        out.get("text", "") for out in cell.get("outputs", []) if out.get("output_type") == "stream"
+    )
+
+
+def test_there_are_notebooks_stored_without_outputs():
+    assert NOTEBOOKS
+    for path in NOTEBOOKS:
+        nb = nbformat.read(path, as_version=4)
+        assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), path.name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_notebook_runs(path, tmp_path):
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(
+        nb, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    ).execute()
+    text = "\n".join(_text(c) for c in nb.cells if c.cell_type == "code")
+    if path.name.startswith("01_"):
+        assert "fine_motion_sliding: no contact" in text
+        assert "computed_torque: contact at" in text
+        assert "slotine_li: contact at" in text
+        assert "sampled sliding mode, 1 kHz: no contact" in text
