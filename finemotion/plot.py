@@ -114,44 +114,36 @@ def plot_tracking_error(
     return ax
 
 
-def plot_torques(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
-    """Joint torques vs time [N m]; joints drawn solid, dashed, dotted, ..."""
+def _plot_per_joint(
+    results: Results, values: str, ylabel: str, ax: Axes | None, kwargs: dict[str, Any]
+) -> Axes:
     runs = _as_mapping(results)
     ax = _axes(ax)
     colours = controller_colours(list(runs))
     styles = ["-", "--", ":", "-."]
     for label, r in runs.items():
-        for j in range(r.tau.shape[1]):
+        series = getattr(r, values)
+        for j in range(series.shape[1]):
             ax.plot(
                 r.t,
-                r.tau[:, j],
+                series[:, j],
                 linestyle=styles[j % len(styles)],
                 **_style(kwargs, f"{label} joint {j + 1}", colours[label]),
             )
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("torque [N m]")
+    ax.set_ylabel(ylabel)
     ax.legend(fontsize="x-small", ncol=2)
     return ax
+
+
+def plot_torques(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """Joint torques vs time [N m]; joints drawn solid, dashed, dotted, ..."""
+    return _plot_per_joint(results, "tau", "torque [N m]", ax, kwargs)
 
 
 def plot_joint_errors(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
     """Joint tracking errors ``q - q_d`` vs time [rad]."""
-    runs = _as_mapping(results)
-    ax = _axes(ax)
-    colours = controller_colours(list(runs))
-    styles = ["-", "--", ":", "-."]
-    for label, r in runs.items():
-        for j in range(r.joint_error.shape[1]):
-            ax.plot(
-                r.t,
-                r.joint_error[:, j],
-                linestyle=styles[j % len(styles)],
-                **_style(kwargs, f"{label} joint {j + 1}", colours[label]),
-            )
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("joint error [rad]")
-    ax.legend(fontsize="x-small", ncol=2)
-    return ax
+    return _plot_per_joint(results, "joint_error", "joint error [rad]", ax, kwargs)
 
 
 def plot_lyapunov(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:

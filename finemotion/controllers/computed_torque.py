@@ -11,7 +11,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from finemotion._validation import FloatArray
-from finemotion.controllers.controller import Command, Controller, diagonal_gain
+from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
 from finemotion.errors import ConfigError
 from finemotion.robot import Robot
 from finemotion.trajectory.joint import JointTrajectory
@@ -88,12 +88,7 @@ class ComputedTorqueController(Controller):
         self._damping = np.array(self._pin_model.damping)
 
     def describe(self) -> dict[str, Any]:
-        return {
-            "name": "computed_torque",
-            "Kp": self.config.Kp.tolist(),
-            "Kv": self.config.Kv.tolist(),
-            "poles": self._poles,
-        }
+        return config_dict("computed_torque", self.config, poles=self._poles)
 
     def init(self) -> FloatArray:
         return np.zeros(0)

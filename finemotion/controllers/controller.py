@@ -7,6 +7,7 @@ so that the simulation can integrate it with the plant, log it, and replay any s
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable
 from typing import Any, NamedTuple
@@ -21,7 +22,7 @@ from finemotion.errors import ConfigError
 from finemotion.robot import Robot
 from finemotion.trajectory.joint import JointSamples, JointTrajectory
 
-__all__ = ["Command", "Controller", "diagonal_gain"]
+__all__ = ["Command", "Controller", "config_dict", "diagonal_gain"]
 
 
 class Command(NamedTuple):
@@ -42,6 +43,19 @@ class Command(NamedTuple):
     S: FloatArray
     tracking_error: FloatArray
     condition_number: float
+
+
+def config_dict(name: str, config: Any, **extra: Any) -> dict[str, Any]:
+    """A controller's description for result files: its name, its config as plain values."""
+    values = {
+        f.name: (
+            getattr(config, f.name).tolist()
+            if hasattr(getattr(config, f.name), "tolist")
+            else getattr(config, f.name)
+        )
+        for f in dataclasses.fields(config)
+    }
+    return {"name": name, **values, **extra}
 
 
 def diagonal_gain(

@@ -12,7 +12,13 @@ from numpy.typing import ArrayLike
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
-from finemotion.controllers.controller import Command, Controller, _DesiredCache, diagonal_gain
+from finemotion.controllers.controller import (
+    Command,
+    Controller,
+    _DesiredCache,
+    config_dict,
+    diagonal_gain,
+)
 from finemotion.dynamics import slotine_li_rigid_body_times_four
 from finemotion.errors import ConfigError, IndefiniteModelError
 from finemotion.robot import Robot
@@ -193,17 +199,12 @@ class FineMotionController(Controller):
         return self._p
 
     def describe(self) -> dict[str, Any]:
-        c = self.config
-        return {
-            "name": "fine_motion",
-            "Kd": c.Kd.tolist(),
-            "Gamma": c.Gamma.tolist(),
-            "alpha": c.alpha.tolist(),
-            "lambda_d": c.lambda_d.tolist(),
-            "multiplier": c.multiplier,
-            "stabilizer": self._stabilizer.describe(),
-            "partition": list(self._constraint.q2_indices),
-        }
+        return config_dict(
+            "fine_motion",
+            self.config,
+            stabilizer=self._stabilizer.describe(),
+            partition=list(self._constraint.q2_indices),
+        )
 
     def _check_trajectory(self, trajectory: JointTrajectory) -> None:
         for t in np.linspace(0.0, trajectory.duration, 11):

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from finemotion._validation import FloatArray
-from finemotion.controllers.controller import Command, Controller, diagonal_gain
+from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
 from finemotion.dynamics import slotine_li_regressor
 from finemotion.robot import Robot
 from finemotion.trajectory.joint import JointTrajectory
@@ -74,13 +74,7 @@ class SlotineLiController(Controller):
         return self._p
 
     def describe(self) -> dict[str, Any]:
-        c = self.config
-        return {
-            "name": "slotine_li",
-            "Kd": c.Kd.tolist(),
-            "Gamma": c.Gamma.tolist(),
-            "Lambda": c.Lambda.tolist(),
-        }
+        return config_dict("slotine_li", self.config)
 
     def init(self) -> FloatArray:
         return self._theta0.copy()
