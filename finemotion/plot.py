@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from finemotion._validation import FloatArray
 from finemotion.results import SimulationResult
 
 if TYPE_CHECKING:
@@ -20,8 +21,11 @@ if TYPE_CHECKING:
 __all__ = [
     "controller_colours",
     "plot_clearance",
+    "plot_condition",
     "plot_joint_errors",
     "plot_lyapunov",
+    "plot_multiplier",
+    "plot_parameters",
     "plot_torques",
     "plot_tracking_error",
 ]
@@ -144,6 +148,50 @@ def plot_torques(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> 
 def plot_joint_errors(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
     """Joint tracking errors ``q - q_d`` vs time [rad]."""
     return _plot_per_joint(results, "joint_error", "joint error [rad]", ax, kwargs)
+
+
+def plot_multiplier(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """The controller's multiplier ``lambda_hat`` vs time [N] (fine-motion runs)."""
+    return _plot_per_joint(results, "lambda_hat", "lambda_hat [N]", ax, kwargs)
+
+
+def plot_condition(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """``|J_phi| |J2^-1|`` vs time (fine-motion runs), log scale."""
+    runs = _as_mapping(results)
+    ax = _axes(ax)
+    colours = controller_colours(list(runs))
+    for label, r in runs.items():
+        if np.isfinite(r.condition_number).any():
+            ax.semilogy(r.t, r.condition_number, **_style(kwargs, label, colours[label]))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("cond(J2) = |J_phi| |J2^-1|")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def plot_parameters(
+    result: SimulationResult,
+    true_parameters: FloatArray,
+    *,
+    names: list[str] | None = None,
+    ax: Axes | None = None,
+) -> Axes:
+    """``theta_hat(t)`` relative to the true parameters: ``theta_hat / theta`` per entry.
+
+    Entries whose true value is zero are drawn as ``theta_hat`` itself.
+    """
+    ax = _axes(ax)
+    theta = np.asarray(true_parameters, dtype=float)
+    for k in range(result.theta_hat.shape[1]):
+        scale = theta[k] if theta[k] != 0.0 else 1.0
+        label = names[k] if names is not None else f"theta[{k}]"
+        if np.ptp(result.theta_hat[:, k]) > 0.0 or theta[k] != 0.0:
+            ax.plot(result.t, result.theta_hat[:, k] / scale, linewidth=1.0, label=label)
+    ax.axhline(1.0, color="black", linewidth=1.0, linestyle="--")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("theta_hat / theta")
+    ax.legend(fontsize="xx-small", ncol=3)
+    return ax
 
 
 def plot_lyapunov(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:

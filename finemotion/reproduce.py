@@ -492,6 +492,8 @@ def reproduce(
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     figure_names = _figures(results, out) if figures else []
+    if figures:
+        figure_names += _animation(results, out, nominal)
     (out / "report.md").write_text(_report(summary, figure_names))
     return summary
 
@@ -567,6 +569,23 @@ def _figures(results: dict[str, SimulationResult], out: Path) -> list[str]:
     return written
 
 
+def _animation(results: dict[str, SimulationResult], out: Path, s: PaperScenario) -> list[str]:
+    """``animation.html`` (fine motion, computed torque ghosted) and, with a browser, a poster."""
+    from finemotion import viz
+
+    mirror = PlaneSurface([s.mirror_x, 0.0, 0.0], [-1.0, 0.0, 0.0])
+    runs = {k: results[k] for k in ("fine_motion_sliding", "computed_torque")}
+    html = viz.animate(runs, path=out / "animation.html", robot=paper_arm(), surface=mirror)
+    try:
+        frame = viz.render_frames(html, [1.5], out_dir=out / "poster")[0]
+    except viz.BrowserNotFoundError:
+        return []
+    poster = out / "animation.png"
+    frame.replace(poster)
+    (out / "poster").rmdir()
+    return [poster.name]
+
+
 def _fmt(value: Any, scale: float = 1.0, digits: int = 3) -> str:
     if value is None:
         return "none"
@@ -631,5 +650,6 @@ def _report(summary: dict[str, Any], figures: Iterable[str]) -> str:
         )
     lines += ["", "## Figures", ""]
     lines += [f"![{name}]({name})" for name in figures]
+    lines += ["", "The animation (fine motion, computed torque ghosted) is `animation.html`."]
     lines.append("")
     return "\n".join(lines)
