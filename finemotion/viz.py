@@ -34,7 +34,14 @@ from finemotion.surfaces import (
     Surface,
 )
 
-__all__ = ["BrowserNotFoundError", "animate", "find_chromium", "render_frames", "render_video"]
+__all__ = [
+    "BrowserNotFoundError",
+    "animate",
+    "find_chromium",
+    "inline",
+    "render_frames",
+    "render_video",
+]
 
 _INSTALL = "pip install 'finemotion[viz]'"
 
@@ -332,6 +339,23 @@ window.finemotion = {{
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html)
     return path
+
+
+def inline(html: str | os.PathLike[str], *, height: int = 480) -> Any:
+    """Show an :func:`animate` file inside a Jupyter notebook (an iframe of the same HTML).
+
+    Returns an ``IPython.display.HTML`` object; the page is embedded whole (``srcdoc``),
+    so the notebook needs no server and no file next to it.
+    """
+    from html import escape
+
+    from IPython.display import HTML
+
+    page = Path(html).read_text()
+    return HTML(
+        f'<iframe srcdoc="{escape(page, quote=True)}" width="100%" height="{int(height)}" '
+        'style="border: 0"></iframe>'
+    )
 
 
 # ---------------------------------------------------------------------- rendering

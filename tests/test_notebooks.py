@@ -36,3 +36,12 @@ def test_notebook_runs(path, tmp_path):
         assert "computed_torque: contact at" in text
         assert "slotine_li: contact at" in text
         assert "sampled sliding mode, 1 kHz: no contact" in text
+        assert (tmp_path / "paper_animation.html").stat().st_size > 500_000
+        html_outputs = [
+            out
+            for c in nb.cells
+            if c.cell_type == "code"
+            for out in c.get("outputs", [])
+            if "text/html" in out.get("data", {})
+        ]
+        assert any("<iframe srcdoc=" in out["data"]["text/html"] for out in html_outputs)

@@ -150,3 +150,10 @@ def test_other_surfaces_are_drawn(runs, tmp_path):
     ):
         path = viz.animate(runs["fine_motion"], path=tmp_path / "s.html", surface=surface)
         assert path.stat().st_size > 500_000
+
+
+def test_inline_embeds_the_same_page(html):
+    shown = viz.inline(html, height=300)
+    assert shown.data.startswith("<iframe srcdoc=")
+    assert 'height="300"' in shown.data
+    assert "MeshCat.Viewer" in shown.data
