@@ -353,8 +353,8 @@ def inline(html: str | os.PathLike[str], *, height: int = 480) -> Any:
 
     page = Path(html).read_text()
     return HTML(
-        f'<iframe srcdoc="{escape(page, quote=True)}" width="100%" height="{int(height)}" '
-        'style="border: 0"></iframe>'
+        f'<div class="finemotion-animation"><iframe srcdoc="{escape(page, quote=True)}" '
+        f'width="100%" height="{int(height)}" style="border: 0"></iframe></div>'
     )
 
 

@@ -154,6 +154,6 @@ def test_other_surfaces_are_drawn(runs, tmp_path):
 
 def test_inline_embeds_the_same_page(html):
     shown = viz.inline(html, height=300)
-    assert shown.data.startswith("<iframe srcdoc=")
+    assert '<iframe srcdoc="' in shown.data
     assert 'height="300"' in shown.data
     assert "MeshCat.Viewer" in shown.data
