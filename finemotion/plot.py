@@ -155,18 +155,25 @@ def plot_multiplier(results: Results, *, ax: Axes | None = None, **kwargs: Any) 
     return _plot_per_joint(results, "lambda_hat", "lambda_hat [N]", ax, kwargs)
 
 
-def plot_condition(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
-    """``|J_phi| |J2^-1|`` vs time (fine-motion runs), log scale."""
+def _plot_log(
+    results: Results, values: str, ylabel: str, ax: Axes | None, kwargs: dict[str, Any]
+) -> Axes:
     runs = _as_mapping(results)
     ax = _axes(ax)
     colours = controller_colours(list(runs))
     for label, r in runs.items():
-        if np.isfinite(r.condition_number).any():
-            ax.semilogy(r.t, r.condition_number, **_style(kwargs, label, colours[label]))
+        series = getattr(r, values)
+        if np.isfinite(series).any():
+            ax.semilogy(r.t, series, **_style(kwargs, label, colours[label]))
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("cond(J2) = |J_phi| |J2^-1|")
+    ax.set_ylabel(ylabel)
     ax.legend(fontsize="small")
     return ax
+
+
+def plot_condition(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """``|J_phi| |J2^-1|`` vs time (fine-motion runs), log scale."""
+    return _plot_log(results, "condition_number", "cond(J2) = |J_phi| |J2^-1|", ax, kwargs)
 
 
 def plot_parameters(
@@ -196,13 +203,4 @@ def plot_parameters(
 
 def plot_lyapunov(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
     """``V(t)`` of eq. (20) (fine-motion runs), log scale."""
-    runs = _as_mapping(results)
-    ax = _axes(ax)
-    colours = controller_colours(list(runs))
-    for label, r in runs.items():
-        if np.isfinite(r.V).any():
-            ax.semilogy(r.t, r.V, **_style(kwargs, label, colours[label]))
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("V [J]")
-    ax.legend(fontsize="small")
-    return ax
+    return _plot_log(results, "V", "V [J]", ax, kwargs)

@@ -506,66 +506,54 @@ def _figures(results: dict[str, SimulationResult], out: Path) -> list[str]:
 
     from finemotion import plot
 
-    continuous = {k: results[k] for k in ("computed_torque", "slotine_li", "fine_motion_sliding")}
-    written = []
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.6), sharey=False)
+    written: list[str] = []
+
+    def save(fig: Any, name: str) -> None:
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        written.append(name)
+
+    titles = {
+        "computed_torque": "Fig. 1a: computed torque",
+        "slotine_li": "Fig. 2a: Slotine-Li",
+        "fine_motion_sliding": "Fig. 3: fine motion + sliding mode",
+    }
+    continuous = {k: results[k] for k in titles}
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.6))
     for ax, (name, r) in zip(axes, continuous.items(), strict=True):
         plot.plot_clearance({name: r}, ax=ax)
-        ax.set_title(
-            {
-                "computed_torque": "Fig. 1a: computed torque",
-                "slotine_li": "Fig. 2a: Slotine-Li",
-                "fine_motion_sliding": "Fig. 3: fine motion + sliding mode",
-            }[name]
-        )
+        ax.set_title(titles[name])
         ax.set_ylim(-5, 5)
-    fig.tight_layout()
-    fig.savefig(out / "clearance.png", dpi=110)
-    written.append("clearance.png")
-    plt.close(fig)
+    save(fig, "clearance.png")
     fig, ax = plt.subplots(figsize=(7, 3.6))
     plot.plot_tracking_error(
         {**continuous, "fine_motion_baumgarte": results["fine_motion_baumgarte"]}, ax=ax
     )
     ax.set_title("tracking error along Z")
-    fig.tight_layout()
-    fig.savefig(out / "tracking_z.png", dpi=110)
-    written.append("tracking_z.png")
-    plt.close(fig)
+    save(fig, "tracking_z.png")
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
-    plot.plot_torques({"fine_motion_sliding": results["fine_motion_sliding"]}, ax=axes[0])
-    axes[0].set_title("Fig. 4: control input, continuous")
-    plot.plot_torques({"fine_motion_sliding_1khz": results["fine_motion_sliding_1khz"]}, ax=axes[1])
-    axes[1].set_title("the same law sampled at 1 kHz")
-    fig.tight_layout()
-    fig.savefig(out / "torques.png", dpi=110)
-    written.append("torques.png")
-    plt.close(fig)
+    for ax, name, title in (
+        (axes[0], "fine_motion_sliding", "Fig. 4: control input, continuous"),
+        (axes[1], "fine_motion_sliding_1khz", "the same law sampled at 1 kHz"),
+    ):
+        plot.plot_torques({name: results[name]}, ax=ax)
+        ax.set_title(title)
+    save(fig, "torques.png")
     fig, ax = plt.subplots(figsize=(7, 3.6))
     plot.plot_joint_errors({"fine_motion_sliding": results["fine_motion_sliding"]}, ax=ax)
     ax.set_title("Fig. 5: joint tracking errors")
-    fig.tight_layout()
-    fig.savefig(out / "joint_errors.png", dpi=110)
-    written.append("joint_errors.png")
-    plt.close(fig)
+    save(fig, "joint_errors.png")
     fig, ax = plt.subplots(figsize=(7, 3.6))
-    plot.plot_clearance(
-        {
-            k: results[k]
-            for k in (
-                "fine_motion_sliding_1khz",
-                "fine_motion_sampled_sliding_1khz",
-                "fine_motion_sampled_sliding_2ms",
-            )
-        },
-        ax=ax,
+    sampled = (
+        "fine_motion_sliding_1khz",
+        "fine_motion_sampled_sliding_1khz",
+        "fine_motion_sampled_sliding_2ms",
     )
+    plot.plot_clearance({k: results[k] for k in sampled}, ax=ax)
     ax.set_ylim(-0.5, 3.0)
     ax.set_title("sampled control: the paper's sliding mode and the sampled-control stabilizer")
-    fig.tight_layout()
-    fig.savefig(out / "sampled.png", dpi=110)
-    written.append("sampled.png")
-    plt.close(fig)
+    save(fig, "sampled.png")
     return written
 
 
