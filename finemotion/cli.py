@@ -96,6 +96,32 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    from finemotion.scenario import list_scenarios, load_scenario, run_scenario
+
+    path = args.scenario
+    shipped = list_scenarios()
+    scenario = load_scenario(shipped.get(path, path))
+    summary = run_scenario(scenario, args.out)
+    print(f"wrote {args.out}/summary.json, {args.out}/report.md")
+    for name, run in summary["runs"].items():
+        contact = run["first_contact_s"]
+        print(
+            f"  {name:<18} contact {'none' if contact is None else f'{contact:.3f} s':>9}  "
+            f"max |phi| {1e3 * run['max_abs_phi_m']:8.3f} mm  {run['status']}"
+        )
+    return 0
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    from finemotion.scenario import list_scenarios, load_scenario
+
+    for name, path in list_scenarios().items():
+        description = load_scenario(path).section("")["description"]
+        print(f"{name:<22} {description}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``finemotion`` command."""
     parser = argparse.ArgumentParser(
@@ -123,6 +149,14 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--json", action="store_true", help="also print the summary as JSON")
     repro.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     repro.set_defaults(run=_reproduce)
+
+    run = sub.add_parser("run", help="run a scenario file (or a shipped scenario's name)")
+    run.add_argument("scenario", help="a .toml file, or a name from `finemotion scenarios`")
+    run.add_argument("--out", default="results", help="output directory (default ./results)")
+    run.set_defaults(run=_run)
+
+    scenarios = sub.add_parser("scenarios", help="list the scenarios shipped with finemotion")
+    scenarios.set_defaults(run=_scenarios)
 
     bench = sub.add_parser("bench", help="time the hot calls beside the bare Pinocchio calls")
     bench.add_argument("--json", action="store_true", help="print JSON")
