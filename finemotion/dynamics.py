@@ -67,7 +67,8 @@ def joint_torque_regressor(
     """Regressor ``Y(q, v, a)`` with ``Y theta = M a + C(q, v) v + g + B0 v`` (paper eq. 15).
 
     Args:
-        model, data: the Pinocchio model and a data of it.
+        model: the Pinocchio model.
+        data: a data of it.
         q: joint positions, shape (nq,) [rad or m].
         v: joint velocities, shape (nv,) [rad/s or m/s].
         a: joint accelerations, shape (nv,) [rad/s^2 or m/s^2].

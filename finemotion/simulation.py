@@ -77,7 +77,8 @@ def simulate(
         task: the growth surface to measure ``phi`` and the clearance against; default
             the controller's constraint (the baselines know none: give it here).
         max_velocity: a joint speed beyond this counts as divergence [rad/s].
-        rtol, atol: tolerances of the adaptive integrators.
+        rtol: relative tolerance of the adaptive integrators.
+        atol: absolute tolerance of the adaptive integrators.
 
     Returns:
         A :class:`SimulationResult`. A run that diverges, meets a singular decomposition

@@ -406,7 +406,8 @@ def render_frames(
         html: the file written by :func:`animate`.
         times: simulated times to show [s].
         out_dir: where the PNG files go (``frame_0000.png``, ...).
-        width, height: the viewport [px].
+        width: the viewport's width [px].
+        height: the viewport's height [px].
         executable: the browser; default :func:`find_chromium`.
         requests: if given, every URL the page requested is appended to it.
 

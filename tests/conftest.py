@@ -33,3 +33,25 @@ def robot(request: pytest.FixtureRequest) -> fm.Robot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)
+
+
+@pytest.fixture(scope="session")
+def quick_reproduction(tmp_path_factory):
+    """One ``finemotion reproduce --quick --json`` through the installed command: (dir, summary)."""
+    import json
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path_factory.mktemp("results")
+    exe = Path(sys.executable).with_name("finemotion")
+    command = [str(exe)] if exe.exists() else [shutil.which("finemotion") or "finemotion"]
+    done = subprocess.run(
+        [*command, "reproduce", "--quick", "--json", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    )
+    return out, json.loads(done.stdout)

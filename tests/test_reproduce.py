@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,19 +18,8 @@ RUNS = {
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    """One quick reproduction through the installed command, with --json."""
-    out = tmp_path_factory.mktemp("results")
-    exe = Path(sys.executable).with_name("finemotion")
-    command = [str(exe)] if exe.exists() else [shutil.which("finemotion") or "finemotion"]
-    done = subprocess.run(
-        [*command, "reproduce", "--quick", "--json", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=300,
-    )
-    return out, json.loads(done.stdout)
+def quick(quick_reproduction):
+    return quick_reproduction
 
 
 @pytest.mark.slow

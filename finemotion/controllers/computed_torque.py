@@ -60,7 +60,8 @@ class ComputedTorqueController(Controller):
     Args:
         model: the controller's belief about the arm.
         trajectory: the desired joint trajectory.
-        Kp, Kv: scalar or (nv,), > 0.
+        Kp: scalar or (nv,), > 0 [1/s^2].
+        Kv: scalar or (nv,), > 0 [1/s].
         poles: two negative poles of the error dynamics instead of ``Kp``, ``Kv``.
     """
 

@@ -17,7 +17,8 @@ class BaumgarteStabilizer(Stabilizer):
     """``u_cs = -(a + b) phi_dot - a b phi``, so ``phi_dd + (a+b) phi_dot + a b phi = 0`` (eq. 28).
 
     Args:
-        a, b: the two closed-loop poles are ``-a`` and ``-b``, > 0 [1/s].
+        a: one closed-loop pole is ``-a``, > 0 [1/s].
+        b: the other is ``-b``, > 0 [1/s].
     """
 
     def __init__(self, a: float, b: float) -> None:

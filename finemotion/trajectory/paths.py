@@ -289,7 +289,8 @@ def raster_on_plane(
         along: the scan direction, tangent to the plane.
         across: the direction of the steps between legs (its parts along the normal and
             ``along`` are removed); default ``normal x along``.
-        length, width: the patch size [m].
+        length: the patch's size along ``along`` [m].
+        width: the patch's size across [m].
         lines: number of legs, >= 2.
         speed: peak speed of each leg [m/s].
     """
@@ -333,7 +334,8 @@ def arc_on_sphere(
     """A great-circle arc at ``radius + clearance`` from one direction to another.
 
     Args:
-        start_direction, end_direction: directions from the centre (not parallel).
+        start_direction: direction from the centre to the start (not parallel to the end).
+        end_direction: direction from the centre to the end.
         speed: cruise speed (or peak speed with ``rest_to_rest``) [m/s].
         ramp_time: speed-up time; the arc then goes on around the great circle.
         rest_to_rest: stop at the end direction instead.
@@ -405,7 +407,8 @@ class FunctionPath(CartesianPath):
 
     Args:
         fn: ``x(t)``, returning shape (3,) [m].
-        surface, clearance: the growth surface ``Theta = clearance``.
+        surface: the object's surface ``Theta``.
+        clearance: the growth surface is ``Theta = clearance`` [m].
         duration: when the path ends, or ``None``.
         time_step: the differencing step [s].
     """

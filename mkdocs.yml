@@ -1,0 +1,48 @@
+site_name: finemotion
+site_description: Adaptive control of robot arms executing fine motion tasks, on Pinocchio
+strict: true
+docs_dir: docs
+theme:
+  name: material
+  font: false
+  features:
+    - navigation.sections
+plugins:
+  - search
+  - mkdocs-jupyter:
+      execute: false
+      include_source: true
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: google
+            show_source: false
+            show_root_heading: true
+            heading_level: 3
+            merge_init_into_class: true
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+nav:
+  - Getting started: index.md
+  - Concepts:
+      - Robot and parameters: concepts/robot.md
+      - Surfaces and the constraint: concepts/surfaces.md
+      - The joint-space decomposition: concepts/decomposition.md
+      - Controllers: concepts/controllers.md
+      - Stabilizers: concepts/stabilizers.md
+      - Plants and simulation: concepts/simulation.md
+      - Results and metrics: concepts/results.md
+      - Visualization: concepts/visualization.md
+      - Scenario files: concepts/scenarios.md
+  - Theory: theory.md
+  - Examples:
+      - Paper reproduction: notebooks/01_paper_reproduction.ipynb
+  - Reproducing the paper:
+      - Choices and findings: reproduction.md
+      - The report of a run: report/report.md
+  - Bring your own URDF arm: own_arm.md
+  - API reference: api.md

@@ -1,0 +1,61 @@
+"""The documentation site builds offline and strict, and covers every public name."""
+
+from __future__ import annotations
+
+import inspect
+import shutil
+import subprocess
+import sys
+
+import pytest
+from helpers import REPO
+
+import finemotion as fm
+
+API = (REPO / "docs" / "api.md").read_text()
+
+
+def test_every_public_name_has_a_docstring_and_an_api_entry():
+    missing_doc, missing_api = [], []
+    for name in fm.__all__:
+        if name.startswith("__"):
+            continue
+        obj = getattr(fm, name)
+        if (inspect.isclass(obj) or inspect.isfunction(obj)) and not inspect.getdoc(obj):
+            missing_doc.append(name)
+        if f"::: finemotion.{name}\n" not in API:
+            missing_api.append(name)
+    assert missing_doc == []
+    assert missing_api == []
+
+
+@pytest.mark.slow
+def test_site_builds_strict_and_offline(tmp_path, quick_reproduction):
+    results, _ = quick_reproduction
+    site_src = tmp_path / "src"
+    shutil.copytree(REPO / "docs", site_src / "docs", symlinks=False)
+    shutil.copy(REPO / "mkdocs.yml", site_src / "mkdocs.yml")
+    report = site_src / "docs" / "report"
+    report.mkdir()
+    for item in results.iterdir():
+        if item.suffix in {".md", ".png"}:
+            shutil.copy(item, report / item.name)
+    done = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
+        cwd=site_src,
+        capture_output=True,
+        text=True,
+        env={"NO_MKDOCS_2_WARNING": "1", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    site = tmp_path / "site"
+    assert (site / "index.html").is_file()
+    api = (site / "api" / "index.html").read_text()
+    assert "FineMotionController" in api
+    assert "slotine_li_regressor" in api
+    assert (site / "report" / "clearance.png").is_file()
+    assert (site / "notebooks" / "01_paper_reproduction" / "index.html").is_file()
+    # Offline: no web fonts, no remote stylesheet or script.
+    index = (site / "index.html").read_text()
+    assert "fonts.googleapis" not in index
+    assert '<script src="http' not in index
