@@ -41,6 +41,8 @@ nav:
   - Theory: theory.md
   - Examples:
       - Paper reproduction: notebooks/01_paper_reproduction.ipynb
+      - Any URDF arm: notebooks/02_any_urdf_arm.ipynb
+      - A custom surface: notebooks/03_custom_surface.ipynb
   - Reproducing the paper:
       - Choices and findings: reproduction.md
       - The report of a run: report/report.md

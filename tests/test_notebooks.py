@@ -45,3 +45,10 @@ def test_notebook_runs(path, tmp_path):
             if "text/html" in out.get("data", {})
         ]
         assert any("<iframe srcdoc=" in out["data"]["text/html"] for out in html_outputs)
+    if path.name.startswith("02_"):
+        assert "fine_motion      no contact" in text
+        assert (tmp_path / "ur5_dome.html").is_file()
+    if path.name.startswith("03_"):
+        assert "fine_motion  max |phi|" in text
+        fine = float(text.split("fine_motion  max |phi| ")[1].split(" mm")[0])
+        assert fine < 5.0  # within the 5 mm clearance
