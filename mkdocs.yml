@@ -43,6 +43,7 @@ nav:
       - Paper reproduction: notebooks/01_paper_reproduction.ipynb
       - Any URDF arm: notebooks/02_any_urdf_arm.ipynb
       - A custom surface: notebooks/03_custom_surface.ipynb
+      - Learning an unknown tool: notebooks/04_unknown_tool.ipynb
   - Reproducing the paper:
       - Choices and findings: reproduction.md
       - The report of a run: report/report.md

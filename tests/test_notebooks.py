@@ -49,6 +49,18 @@ def test_notebook_runs(path, tmp_path):
         assert "fine_motion      no contact" in text
         assert (tmp_path / "ur5_dome.html").is_file()
     if path.name.startswith("03_"):
-        assert "fine_motion  max |phi|" in text
-        fine = float(text.split("fine_motion  max |phi| ")[1].split(" mm")[0])
+        fine = float(text.split("fine_motion     max |phi| ")[1].split(" mm")[0])
         assert fine < 5.0  # within the 5 mm clearance
+        assert "computed_torque max |phi|" in text
+        assert (tmp_path / "wavy_panel.html").is_file()
+    if path.name.startswith("02_"):
+        fine = float(text.split("panda fine_motion      max |phi| ")[1].split(" mm")[0])
+        assert fine < 10.0
+    if path.name.startswith("04_"):
+        line = next(x for x in text.splitlines() if x.startswith("t = 20.0 s"))
+        mass = float(line.split("payload mass ")[1].split(" kg")[0])
+        com = float(line.split("centre of mass ")[1].split(" m")[0])
+        assert mass == pytest.approx(0.5, abs=0.01)
+        assert com == pytest.approx(0.83, abs=0.01)
+        assert "fine_motion (learned guess)  max |phi|" in text
+        assert (tmp_path / "unknown_tool.html").is_file()

@@ -105,7 +105,13 @@ def test_file_errors(tmp_path):
 
 def test_shipped_scenarios_are_listed_and_valid(capsys):
     names = set(list_scenarios())
-    assert names >= {"paper_mirror", "ur5_dome_camera", "panda_pillar_nozzle", "ur5_wavy_panel"}
+    assert names >= {
+        "paper_mirror",
+        "paper_unknown_camera",
+        "ur5_dome_camera",
+        "panda_pillar_nozzle",
+        "ur5_wavy_panel",
+    }
     for path in list_scenarios().values():
         assert load_scenario(path).name == path.stem
     assert main(["scenarios"]) == 0
@@ -134,7 +140,9 @@ def test_run_a_scenario_file(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["ur5_dome_camera", "panda_pillar_nozzle", "ur5_wavy_panel"])
+@pytest.mark.parametrize(
+    "name", ["ur5_dome_camera", "panda_pillar_nozzle", "ur5_wavy_panel", "paper_unknown_camera"]
+)
 def test_shipped_tasks_keep_the_tool_on_the_growth_surface(name, tmp_path):
     from finemotion.scenario import run_scenario
 
