@@ -46,7 +46,7 @@ from finemotion.errors import (
     URDFNotFoundError,
     URDFParseError,
 )
-from finemotion.plants import ConstrainedPlant, FreePlant, Plant
+from finemotion.plants import ConstrainedPlant, FreePlant, Plant, Push
 from finemotion.results import STATUSES, SimulationResult
 from finemotion.robot import Payload, Robot, paper_arm
 from finemotion.simulation import INTEGRATORS, simulate
@@ -136,6 +136,7 @@ __all__ = [
     "PlaneSurface",
     "Plant",
     "ProjectionError",
+    "Push",
     "RampedSpeed",
     "RestToRest",
     "Robot",

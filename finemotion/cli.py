@@ -77,6 +77,16 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_runs(runs: dict[str, dict[str, object]], width: int) -> None:
+    for name, run in runs.items():
+        contact = run["first_contact_s"]
+        shown = "none" if contact is None else f"{contact:.3f} s"
+        phi = float(run["max_abs_phi_m"])  # type: ignore[arg-type]
+        print(
+            f"  {name:<{width}} contact {shown:>9}  max |phi| {1e3 * phi:8.3f} mm  {run['status']}"
+        )
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from finemotion.reproduce import reproduce
 
@@ -85,12 +95,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
         return 0
     print(f"wrote {args.out}/summary.json, {args.out}/report.md and figures")
-    for name, run in summary["runs"].items():
-        contact = run["first_contact_s"]
-        print(
-            f"  {name:<34} contact {'none' if contact is None else f'{contact:.3f} s':>9}  "
-            f"max |phi| {1e3 * run['max_abs_phi_m']:8.3f} mm  {run['status']}"
-        )
+    _print_runs(summary["runs"], 34)
     for claim in summary["claims"]:
         print(f"  [{claim['verdict']}] {claim['claim']}")
     return 0
@@ -104,12 +109,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(shipped.get(path, path))
     summary = run_scenario(scenario, args.out)
     print(f"wrote {args.out}/summary.json, {args.out}/report.md")
-    for name, run in summary["runs"].items():
-        contact = run["first_contact_s"]
-        print(
-            f"  {name:<18} contact {'none' if contact is None else f'{contact:.3f} s':>9}  "
-            f"max |phi| {1e3 * run['max_abs_phi_m']:8.3f} mm  {run['status']}"
-        )
+    _print_runs(summary["runs"], 18)
     return 0
 
 

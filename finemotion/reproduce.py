@@ -13,7 +13,7 @@ import json
 import math
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from functools import lru_cache
@@ -31,7 +31,7 @@ from finemotion.controllers import (
     SlotineLiController,
 )
 from finemotion.errors import ConfigError
-from finemotion.plants import FreePlant
+from finemotion.plants import FreePlant, Push
 from finemotion.results import SimulationResult
 from finemotion.robot import Robot, paper_arm
 from finemotion.simulation import simulate
@@ -235,16 +235,8 @@ def _controller(name: str, s: PaperScenario, setup: _Setup) -> Controller:
     )
 
 
-def _push(s: PaperScenario) -> Callable[[float, FloatArray, FloatArray], FloatArray] | None:
-    if s.push_force == 0.0:
-        return None
-    force = np.array([s.push_force, 0.0, 0.0])
-    zero = np.zeros(3)
-
-    def push(t: float, x: FloatArray, xdot: FloatArray) -> FloatArray:
-        return force if s.push_start <= t < s.push_end else zero
-
-    return push
+def _push(s: PaperScenario) -> Push | None:
+    return None if s.push_force == 0.0 else Push([s.push_force, 0.0, 0.0], s.push_start, s.push_end)
 
 
 def run_paper_case(scenario: dict[str, Any], controller: str) -> SimulationResult:

@@ -30,7 +30,7 @@ from finemotion.controllers import (
     SlotineLiController,
 )
 from finemotion.errors import ConfigError
-from finemotion.plants import FreePlant
+from finemotion.plants import FreePlant, Push
 from finemotion.results import SimulationResult
 from finemotion.robot import Robot, paper_arm
 from finemotion.simulation import simulate
@@ -659,13 +659,7 @@ def run_scenario(scenario: Scenario, out: str | os.PathLike[str] = "results") ->
     b = build(scenario)
     truth = v["truth"]
     push = np.array(truth["push"], dtype=float)
-    force = None
-    if np.any(push != 0.0):
-        zero = np.zeros(3)
-
-        def force(t: float, x: Any, xdot: Any) -> Any:
-            return push if truth["push_start"] <= t < truth["push_end"] else zero
-
+    force = Push(push, truth["push_start"], truth["push_end"]) if np.any(push != 0.0) else None
     plant = FreePlant(b.true_arm, external_force=force)
     results: dict[str, SimulationResult] = {}
     for name in v[""]["controllers"]:

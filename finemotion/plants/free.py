@@ -13,13 +13,33 @@ from finemotion.errors import ConfigError
 from finemotion.plants.plant import Plant
 from finemotion.robot import Robot
 
-__all__ = ["ExternalForce", "FreePlant"]
+__all__ = ["ExternalForce", "FreePlant", "Push"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _EMPTY = np.zeros(0)
 
 ExternalForce = Callable[[float, FloatArray, FloatArray], FloatArray]
 """``f(t, x, xdot) -> force`` at the tool point, world frame, shape (3,) [N]."""
+
+
+class Push:
+    """A constant force at the tool point between two times: an unmodelled push.
+
+    Args:
+        force: the force in the world frame, shape (3,) [N].
+        start, end: it acts for ``start <= t < end`` [s].
+    """
+
+    def __init__(self, force: Any, start: float, end: float) -> None:
+        self.force = np.array(force, dtype=float).reshape(3)
+        self.start, self.end = float(start), float(end)
+        self._zero = np.zeros(3)
+
+    def __call__(self, t: float, x: FloatArray, xdot: FloatArray) -> FloatArray:
+        return self.force if self.start <= t < self.end else self._zero
+
+    def __repr__(self) -> str:
+        return f"Push(force={self.force.tolist()}, start={self.start}, end={self.end})"
 
 
 class FreePlant(Plant):
