@@ -27,7 +27,8 @@ class Push:
 
     Args:
         force: the force in the world frame, shape (3,) [N].
-        start, end: it acts for ``start <= t < end`` [s].
+        start: when it starts acting [s].
+        end: when it stops (it acts for ``start <= t < end``) [s].
     """
 
     def __init__(self, force: Any, start: float, end: float) -> None:
