@@ -46,6 +46,7 @@ from finemotion.errors import (
     URDFNotFoundError,
     URDFParseError,
 )
+from finemotion.identification import ExcitationData, Identification, identify, record_excitation
 from finemotion.plants import ConstrainedPlant, FreePlant, Plant, Push
 from finemotion.results import STATUSES, SimulationResult
 from finemotion.robot import Payload, Robot, paper_arm
@@ -111,6 +112,7 @@ __all__ = [
     "Controller",
     "CurvePath",
     "CylinderSurface",
+    "ExcitationData",
     "FineMotionConfig",
     "FineMotionController",
     "FinemotionError",
@@ -120,6 +122,7 @@ __all__ = [
     "FreePlant",
     "FunctionPath",
     "IKError",
+    "Identification",
     "ImplicitSurface",
     "IndefiniteModelError",
     "IntersectionSurface",
@@ -163,6 +166,7 @@ __all__ = [
     "excitation_family",
     "gains_from_poles",
     "helix_on_cylinder",
+    "identify",
     "joint_torque_regressor",
     "model_parameters",
     "paper_arm",
@@ -170,6 +174,7 @@ __all__ = [
     "project_onto_surface",
     "projected_path",
     "raster_on_plane",
+    "record_excitation",
     "simulate",
     "slide_on_plane",
     "slotine_li_regressor",

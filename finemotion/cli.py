@@ -122,6 +122,50 @@ def _scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _identify(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from finemotion.identification import identify, prediction_rms, record_excitation
+
+    true = _load(args)
+    prior = true.perturbed(mass_scale=0.9, inertia_scale=0.9)
+    center = true.reference_configuration if args.robot != "paper_arm" else np.array([-0.6, 1.2])
+    data = record_excitation(
+        true,
+        amplitudes=args.amplitudes,
+        frequencies=args.frequencies,
+        duration=args.duration,
+        q0=center,
+        noise_std=args.noise,
+        torque_noise_std=args.torque_noise,
+        rng=np.random.default_rng(args.seed),
+    )
+    held_out = record_excitation(
+        true,
+        amplitudes=[0.8 * max(args.amplitudes)],
+        frequencies=[1.7],
+        duration=args.duration,
+        q0=center,
+    )
+    ident = identify(prior, data, physically_consistent=args.physically_consistent)
+    truth = ident.base.base_values(true.parameters)
+    error = np.abs(ident.base_parameters - truth)
+    out = {
+        "robot": true.name,
+        "samples": data.samples,
+        "base_parameters": ident.base.count,
+        "condition_number": ident.condition_number,
+        "base_errors": dict(zip(ident.base.names, error.tolist(), strict=True)),
+        "max_relative_base_error": float(error.max() / np.abs(truth).max()),
+        "prediction_rms_identified_Nm": ident.prediction_rms(held_out).tolist(),
+        "prediction_rms_nominal_minus_10pct_Nm": prediction_rms(
+            prior, prior.parameters, held_out
+        ).tolist(),
+    }
+    print(json.dumps(out, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``finemotion`` command."""
     parser = argparse.ArgumentParser(
@@ -157,6 +201,26 @@ def build_parser() -> argparse.ArgumentParser:
 
     scenarios = sub.add_parser("scenarios", help="list the scenarios shipped with finemotion")
     scenarios.set_defaults(run=_scenarios)
+
+    ident = sub.add_parser(
+        "identify",
+        help="excitation runs on the true arm, then least squares on the base parameters",
+    )
+    ident.add_argument(
+        "--robot", default="paper_arm", help="paper_arm (default) or an example name"
+    )
+    ident.add_argument("--urdf", default=None, help="a URDF file instead of --robot")
+    ident.add_argument("--tool-frame", default=None, help="the frame carrying the tool")
+    ident.add_argument("--amplitudes", type=float, nargs="+", default=[0.3, 0.5], help="[rad]")
+    ident.add_argument(
+        "--frequencies", type=float, nargs="+", default=[1.1, 2.3, 3.7], help="[rad/s]"
+    )
+    ident.add_argument("--duration", type=float, default=3.0, help="per run [s]")
+    ident.add_argument("--noise", type=float, default=0.0, help="position noise [rad]")
+    ident.add_argument("--torque-noise", type=float, default=None, help="torque noise [N m]")
+    ident.add_argument("--seed", type=int, default=0)
+    ident.add_argument("--physically-consistent", action="store_true")
+    ident.set_defaults(run=_identify)
 
     bench = sub.add_parser("bench", help="time the hot calls beside the bare Pinocchio calls")
     bench.add_argument("--json", action="store_true", help="print JSON")
