@@ -29,6 +29,7 @@ __all__ = [
     "PRIOR_WEIGHT",
     "ExcitationData",
     "Identification",
+    "choose_excitation",
     "identify",
     "prediction_rms",
     "record_excitation",
@@ -273,6 +274,60 @@ def _identify_consistent(
     lower = np.concatenate([np.full(x0.size - nv, -np.inf), np.zeros(nv)])
     fit = least_squares(residual, x0, jac=jacobian, bounds=(lower, np.inf), xtol=1e-12, ftol=1e-12)
     return theta_of(np.asarray(fit.x))[0]
+
+
+def choose_excitation(
+    robot: Robot,
+    *,
+    q0: ArrayLike,
+    amplitudes: Sequence[float],
+    frequencies: Sequence[float],
+    runs: int = 2,
+    duration: float = 3.0,
+    samples: int = 200,
+) -> tuple[list[float], list[float], float]:
+    """The amplitudes and frequencies whose ``a sin(w t)`` runs excite the base parameters best.
+
+    Tries every choice of ``runs`` amplitudes and ``runs`` frequencies from the candidates,
+    drops those that leave the joint limits, and keeps the one whose stacked base
+    regressor (on the desired ``q_d, v_d, a_d`` at ``samples`` times per run) has the
+    smallest condition number.
+
+    Returns:
+        ``(amplitudes, frequencies, condition_number)``.
+
+    Raises:
+        ConfigError: every candidate leaves the joint limits.
+    """
+    from itertools import combinations
+
+    base = robot.base_parameters()
+    lower, upper = robot.position_limits
+    times = np.linspace(0.0, duration, samples)
+    best: tuple[list[float], list[float], float] | None = None
+    for amps in combinations(sorted(amplitudes), min(runs, len(amplitudes))):
+        for freqs in combinations(sorted(frequencies), min(runs, len(frequencies))):
+            family = excitation_family(robot, q0, list(amps), list(freqs), duration=duration)
+            rows = []
+            inside = True
+            for trajectory in family:
+                s = trajectory.sample(times)
+                if np.any(s.q < lower) or np.any(s.q > upper):
+                    inside = False
+                    break
+                rows += [robot.regressor(q, v, a) for q, v, a in zip(s.q, s.v, s.a, strict=True)]
+            if not inside:
+                continue
+            condition = float(np.linalg.cond(base.reduce(np.vstack(rows))))
+            if best is None or condition < best[2]:
+                best = (list(amps), list(freqs), condition)
+    if best is None:
+        raise ConfigError(
+            "every candidate excitation leaves the joint limits; give smaller amplitudes",
+            name="amplitudes",
+            value=list(amplitudes),
+        )
+    return best
 
 
 def identify(

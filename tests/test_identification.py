@@ -172,3 +172,25 @@ def test_identify_command(capsys):
     assert out["max_relative_base_error"] < 1e-6
     assert max(out["prediction_rms_identified_Nm"]) < 1e-6
     assert max(out["prediction_rms_nominal_minus_10pct_Nm"]) > 1e-2
+
+
+def test_choose_excitation_picks_the_best_conditioned_candidates():
+    from finemotion.identification import choose_excitation
+
+    arm = _paper()
+    amps, freqs, condition = choose_excitation(
+        arm,
+        q0=CENTERS["paper_arm"],
+        amplitudes=[0.05, 0.4, 0.8],
+        frequencies=[0.5, 2.0, 4.0],
+        runs=2,
+        duration=2.0,
+    )
+    assert len(amps) == 2
+    assert len(freqs) == 2
+    poor = choose_excitation(
+        arm, q0=CENTERS["paper_arm"], amplitudes=[0.05], frequencies=[0.5], runs=1, duration=2.0
+    )
+    assert condition < poor[2]
+    with pytest.raises(fm.ConfigError, match="leaves the joint limits"):
+        choose_excitation(arm, q0=CENTERS["paper_arm"], amplitudes=[5.0], frequencies=[1.0], runs=1)
