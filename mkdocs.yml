@@ -33,6 +33,7 @@ nav:
       - Surfaces and the constraint: concepts/surfaces.md
       - The joint-space decomposition: concepts/decomposition.md
       - Controllers: concepts/controllers.md
+      - Identification and consistent adaptation: concepts/identification.md
       - Stabilizers: concepts/stabilizers.md
       - Plants and simulation: concepts/simulation.md
       - Results and metrics: concepts/results.md

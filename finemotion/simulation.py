@@ -195,6 +195,7 @@ class _Log:
         self.nq, self.nv = nq, nv
         self.p = controller.num_parameters
         self.nz = controller.init().size
+        self.theta_hat = controller.theta_hat
         self.plant_m = plant.multiplier_size
         self.rows: list[tuple[float, FloatArray, FloatArray, FloatArray, Command, FloatArray]] = []
 
@@ -227,7 +228,7 @@ class _Log:
             "t": np.array([r[0] for r in rows], dtype=float),
             "q": column([r[1] for r in rows], self.nq),
             "v": column([r[2] for r in rows], self.nv),
-            "theta": column([r[3][: self.p] for r in rows], self.p),
+            "theta": column([self.theta_hat(r[3]) for r in rows], self.p),
             "z": column([r[3] for r in rows], self.nz),
             "tau": column([r[4].tau for r in rows], self.nv),
             "S": column([r[4].S for r in rows], self.nv),
@@ -479,9 +480,11 @@ def _measure(
             phi[i] = theta - task.delta
             phi_dot[i] = G @ xdot[i]
             clearance[i] = theta / np.sqrt(np.einsum("ij,ij->i", G, G))
+    # V of eq. (20) belongs to the paper's law; the projection's pull is not in it.
     V = (
         _lyapunov(logs, plant, controller)
         if isinstance(controller, FineMotionController)
+        and not controller.describe().get("physically_consistent")
         else np.full(n, np.nan)
     )
     return SimulationResult(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import finemotion as fm
@@ -125,6 +126,43 @@ def test_indefinite_model_is_reported(paper_task, rng):
     with pytest.raises(fm.IndefiniteModelError, match="not positive definite") as info:
         controller.step(t, q, v, z)
     assert np.min(info.value.pivots) < 0.0
+
+
+def pseudo_inertia_eigenvalues(theta, n_bodies):
+    """The smallest eigenvalue of each body's 4x4 pseudo-inertia."""
+    return np.array(
+        [
+            np.linalg.eigvalsh(
+                pin.PseudoInertia.FromDynamicParameters(theta[10 * j : 10 * j + 10]).toMatrix()
+            ).min()
+            for j in range(n_bodies)
+        ]
+    )
+
+
+def test_consistent_option_uses_the_projection_and_pulls_the_state(paper_task, rng):
+    consistent = fine_motion(paper_task, physically_consistent=True, consistency_period=2e-3)
+    plain = fine_motion(paper_task)
+    t, q, v = near_trajectory(paper_task, rng)
+    z = consistent.init()
+    z[6] = -50.0  # the state that makes the plain law raise IndefiniteModelError above
+    projected = consistent.theta_hat(z)
+    assert pseudo_inertia_eigenvalues(z, 2).min() < 0.0
+    assert pseudo_inertia_eigenvalues(projected, 2).min() > 0.0
+    np.testing.assert_array_equal(projected[10:], z[10:])  # link 2 was already consistent
+    command, z_dot = consistent.step(t, q, v, z)
+    z_used = z.copy()
+    z_used[:22] = projected
+    expected, plain_rate = plain.step(t, q, v, z_used)  # the plain law at P(theta)
+    np.testing.assert_allclose(command.tau, expected.tau, rtol=1e-12)
+    np.testing.assert_allclose(command.lambda_hat, expected.lambda_hat, rtol=1e-12)
+    np.testing.assert_allclose(
+        z_dot[:22], plain_rate[:22] + (projected - z[:22]) / 2e-3, rtol=1e-12, atol=1e-9
+    )
+    np.testing.assert_array_equal(z_dot[22:], plain_rate[22:])
+    assert consistent.describe()["physically_consistent"] is True
+    with pytest.raises(fm.ConfigError, match="consistency_period"):
+        fine_motion(paper_task, physically_consistent=True, consistency_period=0.0)
 
 
 def test_slotine_li_law(paper_task, rng):

@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from helpers import REPO
 
@@ -59,3 +60,18 @@ def test_site_builds_strict_and_offline(tmp_path, quick_reproduction):
     index = (site / "index.html").read_text()
     assert "fonts.googleapis" not in index
     assert '<script src="http' not in index
+
+
+def test_identification_example_runs_and_says_what_it_prints():
+    """The page's example, executed; the numbers in its comments are what it gives."""
+    page = (REPO / "docs" / "concepts" / "identification.md").read_text()
+    code = page.split("```python\n", 1)[1].split("```", 1)[0]
+    namespace: dict = {}
+    exec(compile(code, "identification.md", "exec"), namespace)
+    fit, guess, held_out = namespace["fit"], namespace["guess"], namespace["held_out"]
+    np.testing.assert_allclose(fit.prediction_rms(held_out), [0.26, 0.032], rtol=0.05)
+    nominal = namespace["prediction_rms"](guess, guess.parameters, held_out)
+    np.testing.assert_allclose(nominal, [13.4, 3.2], rtol=0.02)
+    # link 1's mass alone is not a base parameter: "fitted at 25.6 kg against a true 10 kg"
+    assert namespace["belief"].parameters[0] == pytest.approx(25.6, rel=0.01)
+    assert namespace["true_arm"].parameters[0] == pytest.approx(10.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -9,6 +11,8 @@ from helpers import load
 
 import finemotion as fm
 from finemotion._scenarios import task_for
+from finemotion.reproduce import PaperScenario
+from finemotion.reproduce import _setup as paper_setup
 
 
 class ZeroTorque(fm.Controller):
@@ -427,3 +431,55 @@ def test_simulate_errors(paper_task, behind):
         fm.simulate(fm.FreePlant(ur5), controller, duration=1.0, dt=1e-3, q0=np.zeros(6))
     with pytest.raises(fm.ConfigError, match=r"task must be a finemotion\.Constraint"):
         fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=behind, task="mirror")
+
+
+@pytest.mark.parametrize("law", ["fine_motion", "slotine_li"])
+def test_consistent_adaptation_keeps_a_real_arm_on_the_paper_task(law):
+    """Plain adaptation leaves the consistent set within milliseconds; the option never does."""
+    s = PaperScenario(duration=0.5)
+    setup = paper_setup(json.dumps(s.to_dict(), sort_keys=True))
+    runs = {}
+    for consistent in (False, True):
+        options = {"Kd": s.Kd, "Gamma": s.Gamma, "physically_consistent": consistent}
+        if law == "fine_motion":
+            controller = fm.FineMotionController(
+                setup.belief,
+                setup.constraint,
+                setup.trajectory,
+                alpha=s.alpha,
+                lambda_d=s.lambda_d,
+                stabilizer=fm.BaumgarteStabilizer(*s.baumgarte),
+                **options,
+            )
+        else:
+            controller = fm.SlotineLiController(
+                setup.belief, setup.trajectory, Lambda=s.slotine_li_lambda, **options
+            )
+        result = fm.simulate(
+            fm.FreePlant(setup.true_arm), controller, duration=s.duration, dt=s.dt, q0=setup.q0
+        )
+        assert result.status == "completed"
+        eig = np.array(
+            [
+                min(
+                    np.linalg.eigvalsh(
+                        pin.PseudoInertia.FromDynamicParameters(th[10 * j : 10 * j + 10]).toMatrix()
+                    ).min()
+                    for j in range(2)
+                )
+                for th in result.theta_hat
+            ]
+        )
+        masses = result.theta_hat[:, [0, 10]]
+        runs[consistent] = (result, eig, masses)
+    plain, eig_plain, _ = runs[False]
+    consistent, eig_consistent, masses = runs[True]
+    assert eig_plain.min() < 0.0
+    assert plain.t[np.argmax(eig_plain < 0.0)] <= 0.01
+    assert eig_consistent.min() > 0.0
+    assert masses.min() > 0.0
+    for k in range(0, consistent.t.size, 500):  # M_hat of the estimate in use
+        M = setup.belief.with_parameters(consistent.theta_hat[k]).mass_matrix(consistent.q[k])
+        assert np.linalg.eigvalsh(M).min() > 0.0
+    if law == "fine_motion":  # and on this task the surface is held better: 1.8 mm vs 12 mm
+        assert consistent.max_abs_phi() < plain.max_abs_phi() / 3.0

@@ -185,7 +185,7 @@ class Controller(ABC):
         """
 
     def theta_hat(self, z: FloatArray) -> FloatArray:
-        """The parameter estimate held in the state ``z``, shape (p,) (empty if none)."""
+        """The parameter estimate the control law uses, from the state ``z``: (p,), or empty."""
         return z[: self.num_parameters]
 
     @abstractmethod

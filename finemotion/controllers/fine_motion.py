@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
+from finemotion.controllers._consistent import ConsistentProjection
 from finemotion.controllers.controller import (
     Command,
     Controller,
@@ -99,6 +100,12 @@ class FineMotionController(Controller):
         lambda_d: the desired multiplier, scalar or (m,) [N].
         stabilizer: the constraint stabilizer (Baumgarte, sliding mode, ...).
         multiplier: ``'estimate'`` (current ``theta_hat``) or ``'initial'`` (fixed guess).
+        physically_consistent: use the estimate projected onto the physically consistent
+            set (each body's pseudo-inertia positive definite, damping >= 0), so that
+            ``M_hat`` stays positive definite and ``lambda_hat`` computable; the state is
+            pulled back onto the set within ``consistency_period`` (see
+            ``ConsistentProjection``).
+        consistency_period: that time [s]; the control period under sampled control.
 
     Raises:
         ConfigError: non-positive gains, wrong sizes, a trajectory off the growth
@@ -117,6 +124,8 @@ class FineMotionController(Controller):
         lambda_d: ArrayLike,
         stabilizer: Stabilizer,
         multiplier: str = "estimate",
+        physically_consistent: bool = False,
+        consistency_period: float = 1e-3,
     ) -> None:
         super().__init__(model, trajectory)
         if not isinstance(constraint, Constraint):
@@ -173,6 +182,13 @@ class FineMotionController(Controller):
         self._minus_gamma_b = -c.Gamma[self._n10 :]
         self._damping0 = self._theta0[self._n10 :].copy()
         self._zero_rate = np.zeros(p)
+        self._consistent = (
+            ConsistentProjection(
+                (p - nv) // 10, nv, check.positive(consistency_period, "consistency_period")
+            )
+            if physically_consistent
+            else None
+        )
         self._desired = _DesiredCache(trajectory, self._desired_entry)
 
     def _desired_entry(self, s: JointSamples, i: int) -> tuple[FloatArray, ...]:
@@ -204,6 +220,7 @@ class FineMotionController(Controller):
             self.config,
             stabilizer=self._stabilizer.describe(),
             partition=list(self._constraint.q2_indices),
+            physically_consistent=self._consistent is not None,
         )
 
     def _check_trajectory(self, trajectory: JointTrajectory) -> None:
@@ -223,6 +240,11 @@ class FineMotionController(Controller):
 
     def init(self) -> FloatArray:
         return np.concatenate([self._theta0, self._stabilizer.initial_state(self._m)])
+
+    def theta_hat(self, z: FloatArray) -> FloatArray:
+        if self._consistent is None:
+            return z[: self._p]
+        return self._consistent.project(z[: self._p])
 
     def step(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
@@ -264,7 +286,11 @@ class FineMotionController(Controller):
             gamma = Jdot @ v
         S = v - v_r
         n10, p = self._n10, self._p
-        theta_rb, theta_b = z[:n10], z[n10:p]
+        if self._consistent is None:
+            theta_rb, theta_b = z[:n10], z[n10:p]
+        else:
+            used = self._consistent.project(z[:p])
+            theta_rb, theta_b = used[:n10], used[n10:]
         Y4 = slotine_li_rigid_body_times_four(self._pin_model, self._pin_data, q, v, v_r, a_r)
         # Y_r theta = Y4 theta_rb / 4 + theta_b * v_r (the viscous columns are diag(v_r)).
         lambda_d = c.lambda_d
@@ -272,7 +298,12 @@ class FineMotionController(Controller):
         U = feedforward - J[0] * lambda_d[0] if self._m == 1 else feedforward - J.T @ lambda_d
         u_cs, stabilizer_rate = self._stabilizer.evaluate(phi, phi_dot, z[p:])
         lambda_hat = self._multiplier(q, v, U, J, gamma - u_cs, theta_rb, theta_b)
-        if self._adapts:
+        if self._adapts and self._consistent is not None:
+            plain = np.concatenate(
+                (self._minus_quarter_gamma_rb * (S @ Y4), self._minus_gamma_b * (v_r * S))
+            )
+            z_dot = np.concatenate((plain + self._consistent.pull(z[:p], used), stabilizer_rate))
+        elif self._adapts:
             z_dot = np.concatenate(
                 (
                     self._minus_quarter_gamma_rb * (S @ Y4),

@@ -8,7 +8,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from finemotion import _validation as check
 from finemotion._validation import FloatArray
+from finemotion.controllers._consistent import ConsistentProjection
 from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
 from finemotion.dynamics import slotine_li_regressor
 from finemotion.robot import Robot
@@ -48,6 +50,8 @@ class SlotineLiController(Controller):
         model: the controller's belief; its parameters are ``theta_hat(0)``.
         trajectory: the desired joint trajectory.
         Kd: scalar or (nv,), > 0. Gamma: scalar or (p,), >= 0. Lambda: scalar or (nv,), > 0.
+        physically_consistent: use the estimate projected onto the physically consistent
+            set, the state pulled back onto it within ``consistency_period`` [s].
     """
 
     def __init__(
@@ -58,6 +62,8 @@ class SlotineLiController(Controller):
         Kd: ArrayLike,
         Gamma: ArrayLike,
         Lambda: ArrayLike,
+        physically_consistent: bool = False,
+        consistency_period: float = 1e-3,
     ) -> None:
         super().__init__(model, trajectory)
         nv, p = model.nv, model.num_parameters
@@ -68,16 +74,28 @@ class SlotineLiController(Controller):
         )
         self._theta0 = model.parameters
         self._p = p
+        self._consistent = (
+            ConsistentProjection(
+                (p - nv) // 10, nv, check.positive(consistency_period, "consistency_period")
+            )
+            if physically_consistent
+            else None
+        )
 
     @property
     def num_parameters(self) -> int:
         return self._p
 
     def describe(self) -> dict[str, Any]:
-        return config_dict("slotine_li", self.config)
+        return config_dict(
+            "slotine_li", self.config, physically_consistent=self._consistent is not None
+        )
 
     def init(self) -> FloatArray:
         return self._theta0.copy()
+
+    def theta_hat(self, z: FloatArray) -> FloatArray:
+        return z if self._consistent is None else self._consistent.project(z)
 
     def step(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
@@ -89,12 +107,16 @@ class SlotineLiController(Controller):
         a_r = a_d - c.Lambda * (v - v_d)
         s = v - v_r
         Y = slotine_li_regressor(self._pin_model, self._pin_data, q, v, v_r, a_r)
+        theta = z if self._consistent is None else self._consistent.project(z)
         command = Command(
-            tau=Y @ z - c.Kd * s,
+            tau=Y @ theta - c.Kd * s,
             lambda_hat=_EMPTY,
             u_cs=_EMPTY,
             S=s,
             tracking_error=e,
             condition_number=float("nan"),
         )
-        return command, -c.Gamma * (Y.T @ s)
+        rate = -c.Gamma * (Y.T @ s)
+        if self._consistent is not None:
+            rate = rate + self._consistent.pull(z, theta)
+        return command, rate
