@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 import finemotion as fm
 
@@ -25,3 +26,13 @@ def random_state(robot: fm.Robot, rng: np.random.Generator, scale: float = 2.0):
     q = robot.random_configuration(rng)
     v, a, v_r, a_r = (scale * rng.standard_normal(robot.nv) for _ in range(4))
     return q, v, a, v_r, a_r
+
+
+def smallest_pseudo_inertia_eigenvalue(theta: np.ndarray, n_bodies: int) -> float:
+    """The smallest eigenvalue over the bodies' 4x4 pseudo-inertias in ``theta``."""
+    return min(
+        np.linalg.eigvalsh(
+            pin.PseudoInertia.FromDynamicParameters(theta[10 * j : 10 * j + 10]).toMatrix()
+        ).min()
+        for j in range(n_bodies)
+    )

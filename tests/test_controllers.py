@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from helpers import smallest_pseudo_inertia_eigenvalue
 
 import finemotion as fm
 from finemotion._scenarios import task_for
@@ -128,18 +128,6 @@ def test_indefinite_model_is_reported(paper_task, rng):
     assert np.min(info.value.pivots) < 0.0
 
 
-def pseudo_inertia_eigenvalues(theta, n_bodies):
-    """The smallest eigenvalue of each body's 4x4 pseudo-inertia."""
-    return np.array(
-        [
-            np.linalg.eigvalsh(
-                pin.PseudoInertia.FromDynamicParameters(theta[10 * j : 10 * j + 10]).toMatrix()
-            ).min()
-            for j in range(n_bodies)
-        ]
-    )
-
-
 def test_consistent_option_uses_the_projection_and_pulls_the_state(paper_task, rng):
     consistent = fine_motion(paper_task, physically_consistent=True, consistency_period=2e-3)
     plain = fine_motion(paper_task)
@@ -147,8 +135,8 @@ def test_consistent_option_uses_the_projection_and_pulls_the_state(paper_task, r
     z = consistent.init()
     z[6] = -50.0  # the state that makes the plain law raise IndefiniteModelError above
     projected = consistent.theta_hat(z)
-    assert pseudo_inertia_eigenvalues(z, 2).min() < 0.0
-    assert pseudo_inertia_eigenvalues(projected, 2).min() > 0.0
+    assert smallest_pseudo_inertia_eigenvalue(z, 2) < 0.0
+    assert smallest_pseudo_inertia_eigenvalue(projected, 2) > 0.0
     np.testing.assert_array_equal(projected[10:], z[10:])  # link 2 was already consistent
     command, z_dot = consistent.step(t, q, v, z)
     z_used = z.copy()

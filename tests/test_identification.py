@@ -5,9 +5,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pinocchio as pin
 import pytest
-from helpers import load
+from helpers import load, smallest_pseudo_inertia_eigenvalue
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -145,9 +144,7 @@ def test_physically_consistent_fit_always_gives_valid_bodies(seed, torque_noise)
     )
     ident = identify(prior, data, physically_consistent=True)
     theta = ident.parameters
-    for j in range(2):
-        pseudo = pin.PseudoInertia.FromDynamicParameters(theta[10 * j : 10 * j + 10]).toMatrix()
-        assert np.linalg.eigvalsh(pseudo).min() > 0.0
+    assert smallest_pseudo_inertia_eigenvalue(theta, 2) > 0.0
     assert np.all(theta[-2:] >= 0.0)
     robot = ident.robot  # a valid Robot
     assert robot.total_mass > 0.0

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import load
+from helpers import load, smallest_pseudo_inertia_eigenvalue
 
 import finemotion as fm
 from finemotion._scenarios import task_for
@@ -459,17 +459,7 @@ def test_consistent_adaptation_keeps_a_real_arm_on_the_paper_task(law):
             fm.FreePlant(setup.true_arm), controller, duration=s.duration, dt=s.dt, q0=setup.q0
         )
         assert result.status == "completed"
-        eig = np.array(
-            [
-                min(
-                    np.linalg.eigvalsh(
-                        pin.PseudoInertia.FromDynamicParameters(th[10 * j : 10 * j + 10]).toMatrix()
-                    ).min()
-                    for j in range(2)
-                )
-                for th in result.theta_hat
-            ]
-        )
+        eig = np.array([smallest_pseudo_inertia_eigenvalue(th, 2) for th in result.theta_hat])
         masses = result.theta_hat[:, [0, 10]]
         runs[consistent] = (result, eig, masses)
     plain, eig_plain, _ = runs[False]
