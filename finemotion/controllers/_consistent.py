@@ -19,9 +19,8 @@ class ConsistentProjection:
     least :data:`PSEUDO_INERTIA_FLOOR` times the sum of its positive ones (the trace itself
     can be negative far outside the set), which makes it positive definite (positive mass,
     triangle inequalities), and damping clipped at zero. The state's rate adds
-    ``(P(theta) - theta) / period``, so that the estimate itself returns to the set within a
-    control period (one Euler step of the sampled loop lands on it) instead of drifting
-    away from what the controller uses.
+    ``(P(theta) - theta) / period``, so that the estimate itself returns to the set within
+    about a control period instead of drifting away from what the controller uses.
     """
 
     def __init__(self, n_bodies: int, nv: int, period: float) -> None:
@@ -29,7 +28,8 @@ class ConsistentProjection:
         self.inverse_period = 1.0 / period
 
     def project(self, theta: FloatArray) -> FloatArray:
-        """``P(theta)``: the nearest (in the eigenvalues) physically consistent parameters."""
+        """``P(theta)``: per body, the pseudo-inertia nearest in Frobenius norm with every
+        eigenvalue at or above the floor."""
         out = theta.copy()
         for j in range(self.n_bodies):
             rows = slice(10 * j, 10 * j + 10)

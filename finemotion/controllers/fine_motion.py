@@ -103,8 +103,8 @@ class FineMotionController(Controller):
         physically_consistent: use the estimate projected onto the physically consistent
             set (each body's pseudo-inertia positive definite, damping >= 0), so that
             ``M_hat`` stays positive definite and ``lambda_hat`` computable; the state is
-            pulled back onto the set within ``consistency_period`` (see
-            ``ConsistentProjection``).
+            pulled back onto the set at the rate ``(P(theta_hat) - theta_hat) /
+            consistency_period`` (docs: Identification and consistent adaptation).
         consistency_period: that time [s]; the control period under sampled control.
 
     Raises:
