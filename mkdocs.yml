@@ -36,6 +36,7 @@ nav:
       - Identification and consistent adaptation: concepts/identification.md
       - Stabilizers: concepts/stabilizers.md
       - Plants and simulation: concepts/simulation.md
+      - The MuJoCo plant: concepts/mujoco.md
       - Results and metrics: concepts/results.md
       - Visualization: concepts/visualization.md
       - Scenario files: concepts/scenarios.md

@@ -47,7 +47,7 @@ from finemotion.errors import (
     URDFParseError,
 )
 from finemotion.identification import ExcitationData, Identification, identify, record_excitation
-from finemotion.plants import ConstrainedPlant, FreePlant, Plant, Push
+from finemotion.plants import ConstrainedPlant, FreePlant, MujocoPlant, Plant, Push
 from finemotion.results import STATUSES, SimulationResult
 from finemotion.robot import Payload, Robot, paper_arm
 from finemotion.simulation import INTEGRATORS, simulate
@@ -131,6 +131,7 @@ __all__ = [
     "JointSamples",
     "JointTrajectory",
     "ModelLoadError",
+    "MujocoPlant",
     "NoStabilizer",
     "NumericalDerivativeWarning",
     "PIDStabilizer",

@@ -47,8 +47,12 @@ def _lock(joint: yourdfpy.Joint, position: float) -> None:
     joint.mimic = None
 
 
-def write_urdf(robot: Robot, path: Path) -> Path:
-    """Write ``robot`` to ``path`` as URDF; see :meth:`Robot.to_urdf`."""
+def write_urdf(robot: Robot, path: Path, *, geometry: bool = True) -> Path:
+    """Write ``robot`` to ``path`` as URDF; see :meth:`Robot.to_urdf`.
+
+    With ``geometry=False`` the links keep their inertials only (no visual or collision
+    elements), for engines that would try to open the meshes.
+    """
     source = robot.urdf_path
     try:
         urdf = yourdfpy.URDF.load(
@@ -67,6 +71,9 @@ def write_urdf(robot: Robot, path: Path) -> Path:
 
     # Mesh paths relative to the source file would break in another directory.
     for link in description.links:
+        if not geometry:
+            link.visuals.clear()
+            link.collisions.clear()
         for element in (*link.visuals, *link.collisions):
             mesh = element.geometry.mesh if element.geometry is not None else None
             if (

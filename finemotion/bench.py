@@ -181,9 +181,7 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
     control = time_pair(
         lambda: controller.step(t, q, v, z), _floor_control(controller, q, v), min_time=min_time
     )
-    plant_step = time_pair(
-        lambda: stepper.rk4_hold(t, q, v, tau, 1e-3), bare_plant, min_time=min_time
-    )
+    plant_step = time_pair(lambda: stepper.hold(t, q, v, tau, 1e-3), bare_plant, min_time=min_time)
     step_us = control["us"] + plant_step["us"]
     floor_us = control["pinocchio_us"] + plant_step["pinocchio_us"]
     best = float("inf")

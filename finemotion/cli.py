@@ -9,6 +9,7 @@ import sys
 from collections.abc import Sequence
 
 from finemotion.errors import FinemotionError
+from finemotion.plants import PLANT_NAMES
 from finemotion.robot import Robot, paper_arm
 
 
@@ -90,7 +91,13 @@ def _print_runs(runs: dict[str, dict[str, object]], width: int) -> None:
 def _reproduce(args: argparse.Namespace) -> int:
     from finemotion.reproduce import reproduce
 
-    summary = reproduce(args.out, quick=args.quick, progress=not args.json, workers=args.workers)
+    summary = reproduce(
+        args.out,
+        quick=args.quick,
+        progress=not args.json,
+        workers=args.workers,
+        plant=args.plant,
+    )
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -139,6 +146,7 @@ def _identify(args: argparse.Namespace) -> int:
         noise_std=args.noise,
         torque_noise_std=args.torque_noise,
         rng=np.random.default_rng(args.seed),
+        plant=args.plant,
     )
     held_out = record_excitation(
         true,
@@ -146,6 +154,7 @@ def _identify(args: argparse.Namespace) -> int:
         frequencies=[1.7],
         duration=args.duration,
         q0=center,
+        plant=args.plant,
     )
     ident = identify(prior, data, physically_consistent=args.physically_consistent)
     truth = ident.base.base_values(true.parameters)
@@ -192,6 +201,12 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--quick", action="store_true", help="a short sensitivity grid")
     repro.add_argument("--json", action="store_true", help="also print the summary as JSON")
     repro.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    repro.add_argument(
+        "--plant",
+        choices=PLANT_NAMES,
+        default="pinocchio",
+        help="the true arm's physics: Pinocchio (default) or MuJoCo with the mirror as a body",
+    )
     repro.set_defaults(run=_reproduce)
 
     run = sub.add_parser("run", help="run a scenario file (or a shipped scenario's name)")
@@ -220,6 +235,12 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--torque-noise", type=float, default=None, help="torque noise [N m]")
     ident.add_argument("--seed", type=int, default=0)
     ident.add_argument("--physically-consistent", action="store_true")
+    ident.add_argument(
+        "--plant",
+        choices=PLANT_NAMES,
+        default="pinocchio",
+        help="the physics of the true arm: Pinocchio (default) or MuJoCo",
+    )
     ident.set_defaults(run=_identify)
 
     bench = sub.add_parser("bench", help="time the hot calls beside the bare Pinocchio calls")

@@ -20,7 +20,7 @@ from finemotion._validation import FloatArray
 from finemotion.controllers import ComputedTorqueController, Controller
 from finemotion.dynamics import BaseParameters
 from finemotion.errors import ConfigError
-from finemotion.plants import FreePlant
+from finemotion.plants import true_plant
 from finemotion.robot import Robot
 from finemotion.simulation import simulate
 from finemotion.trajectory import JointTrajectory, excitation_family
@@ -80,6 +80,7 @@ def record_excitation(
     noise_std: float = 0.0,
     torque_noise_std: float | None = None,
     rng: np.random.Generator | None = None,
+    plant: str = "pinocchio",
 ) -> ExcitationData:
     """Run the true arm through ``a sin(w t)`` trajectories and record ``q, v, a, tau``.
 
@@ -97,6 +98,8 @@ def record_excitation(
             torque on ``plant_robot`` with poles (-20, -25).
         dt: the integration and logging step [s].
         rng: random generator for the noise.
+        plant: the physics that plays the true arm (:data:`~finemotion.plants.PLANT_NAMES`);
+            the noise-free accelerations are that plant's own.
     """
     duration = check.positive(duration, "duration")
     noise = check.positive(noise_std, "noise_std", allow_zero=True)
@@ -117,12 +120,12 @@ def record_excitation(
         lambda traj: ComputedTorqueController(plant_robot, traj, poles=(-20.0, -25.0))
     )
     rng = np.random.default_rng() if rng is None else rng
-    plant = FreePlant(plant_robot)
+    engine = true_plant(plant, plant_robot)
     parts: dict[str, list[FloatArray]] = {"t": [], "q": [], "v": [], "a": [], "tau": []}
     for trajectory in runs:
         s0 = trajectory.evaluate(0.0)
         result = simulate(
-            plant, make(trajectory), duration=trajectory.duration, dt=dt, q0=s0.q, v0=s0.v
+            engine, make(trajectory), duration=trajectory.duration, dt=dt, q0=s0.q, v0=s0.v
         )
         if not result.completed:
             raise ConfigError(
@@ -132,7 +135,10 @@ def record_excitation(
             )
         q, v, tau = result.q, result.v, result.tau
         a = np.array(
-            [plant_robot.forward_dynamics(qi, vi, ti) for qi, vi, ti in zip(q, v, tau, strict=True)]
+            [
+                engine.acceleration(ti, qi, vi, taui)[0]
+                for ti, qi, vi, taui in zip(result.t, q, v, tau, strict=True)
+            ]
         )
         if noise > 0.0 or torque_noise > 0.0:
             q = q + noise * rng.standard_normal(q.shape)

@@ -31,7 +31,7 @@ from finemotion.controllers import (
     SlotineLiController,
 )
 from finemotion.errors import ConfigError
-from finemotion.plants import FreePlant, Push
+from finemotion.plants import PLANT_NAMES, Push, true_plant
 from finemotion.results import SimulationResult
 from finemotion.robot import Robot, paper_arm
 from finemotion.simulation import simulate
@@ -89,6 +89,8 @@ class PaperScenario:
         baumgarte: ``(a, b)``. sliding: ``(a, b, nu, boundary_layer)``.
         poles: of computed torque. slotine_li_lambda: Slotine–Li's ``Lambda``.
         sampled_loop_gain: of :class:`SampledSlidingModeStabilizer`.
+        plant: the true arm's physics, one of :data:`~finemotion.plants.PLANT_NAMES`:
+            Pinocchio's ABA, or MuJoCo with the mirror as a body the tool hits.
     """
 
     mirror_x: float = 1.2
@@ -116,10 +118,17 @@ class PaperScenario:
     poles: tuple[float, float] = (-240.0, -250.0)
     slotine_li_lambda: float = 10.0
     sampled_loop_gain: float = 0.5
+    plant: str = "pinocchio"
 
     def __post_init__(self) -> None:
         if self.elbow not in ("down", "up"):
             raise ConfigError(f"elbow must be 'down' or 'up', got {self.elbow!r}", name="elbow")
+        if self.plant not in PLANT_NAMES:
+            raise ConfigError(
+                f"plant must be one of {PLANT_NAMES}, got {self.plant!r}",
+                name="plant",
+                value=self.plant,
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario as plain JSON values."""
@@ -156,6 +165,14 @@ SENSITIVITY_VARIANTS: dict[str, dict[str, Any]] = {
 QUICK_VARIANTS = ("inertia -30 %", "push 20 N towards the mirror", "sampled 2 ms")
 """The sensitivity grid of ``--quick``."""
 
+_PLANT_MODELS = {
+    "pinocchio": "free (the true arm, unconstrained), Pinocchio ABA, RK4; the mirror is only "
+    "measured against",
+    "mujoco": "free (the true arm, unconstrained), MuJoCo from the same URDF; continuous "
+    "control: RK4 on mj_forward, sampled control: MuJoCo's RK4 per step dt; the mirror is "
+    "a frictionless MuJoCo plane (solref 0.005 s, 1) the tool hits",
+}
+
 SMOOTH_FACTOR = 1.1
 """Torques count as smooth when their total variation is at most this times the smoothest
 baseline's (the paper gives no number)."""
@@ -175,6 +192,7 @@ def _elbow_ik(x: float, z: float, elbow: str) -> FloatArray:
 class _Setup:
     true_arm: Robot
     belief: Robot
+    mirror: PlaneSurface
     constraint: Constraint
     trajectory: SampledJointTrajectory
     q0: FloatArray
@@ -200,7 +218,7 @@ def _setup(key: str) -> _Setup:
     guess = _elbow_ik(x, s.desired_start_z, s.elbow)
     trajectory = plan_on_surface(constraint, path, duration=s.duration, q_guess=guess)
     q0 = constraint.project(_elbow_ik(x, s.tool_start_z, s.elbow))
-    return _Setup(true_arm, belief, constraint, trajectory, q0)
+    return _Setup(true_arm, belief, mirror, constraint, trajectory, q0)
 
 
 def _controller(name: str, s: PaperScenario, setup: _Setup) -> Controller:
@@ -243,7 +261,7 @@ def run_paper_case(scenario: dict[str, Any], controller: str) -> SimulationResul
     """Run one controller on one scenario (a plain description, so it can cross processes)."""
     s = PaperScenario.from_dict(scenario)
     setup = _setup(json.dumps(s.to_dict(), sort_keys=True))
-    plant = FreePlant(setup.true_arm, external_force=_push(s))
+    plant = true_plant(s.plant, setup.true_arm, external_force=_push(s), obstacle=setup.mirror)
     return simulate(
         plant,
         _controller(controller, s, setup),
@@ -265,6 +283,7 @@ def _run_summary(
         "control_period_s": s.control_period,
         "first_contact_s": r.first_contact_time(),
         "max_penetration_m": r.max_penetration(),
+        "max_contact_force_N": r.max_contact_force(),
         "max_band_error_after_0p5s_m": r.max_band_error(after=0.5),
         "final_tracking_error_m": r.final_tracking_error(),
         "rms_torque_Nm": r.rms_torque().tolist(),
@@ -422,6 +441,7 @@ def reproduce(
     progress: bool = True,
     workers: int | None = None,
     figures: bool = True,
+    plant: str = "pinocchio",
 ) -> dict[str, Any]:
     """Rerun the paper's study, write ``summary.json``, ``report.md`` and figures to ``out``.
 
@@ -431,13 +451,16 @@ def reproduce(
         progress: show a progress bar.
         workers: processes to use (default: every core).
         figures: write the PNG figures.
+        plant: the true arm's physics (:data:`~finemotion.plants.PLANT_NAMES`); on
+            ``"mujoco"`` the mirror is a body, so the baselines' collisions meet a contact
+            force (reported) instead of passing through.
 
     Returns:
         The summary (the content of ``summary.json``).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    nominal = PaperScenario()
+    nominal = PaperScenario(plant=plant)
     main = _main_cases(nominal)
     names = QUICK_VARIANTS if quick else tuple(SENSITIVITY_VARIANTS)
     grid: list[tuple[str, str, PaperScenario]] = []
@@ -460,6 +483,7 @@ def reproduce(
                     "controller": controller,
                     "contact": r.first_contact_time() is not None,
                     "first_contact_s": r.first_contact_time(),
+                    "max_contact_force_N": r.max_contact_force(),
                     "band_error_after_0p5s_m": r.max_band_error(after=0.5),
                     "max_abs_phi_m": r.max_abs_phi(),
                     "status": r.status,
@@ -471,7 +495,7 @@ def reproduce(
         "scenario": {
             **nominal.to_dict(),
             "robot": "paper_arm (urdf/planar_2dof.urdf)",
-            "plant": "free (the true arm, unconstrained), Pinocchio ABA, RK4",
+            "plant_model": _PLANT_MODELS[plant],
             "controller_model": "nominal arm scaled by mass_scale and inertia_scale",
             "adaptation": "all 22 parameters (10 per link, 2 viscous) adapt with Gamma",
             "multiplier": "from the controller's current estimate (multiplier='estimate')",
@@ -589,15 +613,16 @@ def _report(summary: dict[str, Any], figures: Iterable[str]) -> str:
         "## Runs",
         "",
         "| run | stabilizer | period [s] | first contact [s] | max penetration [mm] "
-        "| max abs(phi) [mm] | band error after 0.5 s [mm] | final tracking error [mm] "
-        "| RMS torque [N m] | torque variation [N m] | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| max contact force [N] | max abs(phi) [mm] | band error after 0.5 s [mm] "
+        "| final tracking error [mm] | RMS torque [N m] | torque variation [N m] | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in summary["runs"].items():
         lines.append(
             f"| {name} | {r['stabilizer'] or '-'} | {r['control_period_s'] or 'continuous'} | "
             f"{_fmt(r['first_contact_s'])} | {_fmt(r['max_penetration_m'], 1e3)} | "
-            f"{_fmt(r['max_abs_phi_m'], 1e3)} | {_fmt(r['max_band_error_after_0p5s_m'], 1e3)} | "
+            f"{_fmt(r['max_contact_force_N'], digits=1)} | {_fmt(r['max_abs_phi_m'], 1e3)} | "
+            f"{_fmt(r['max_band_error_after_0p5s_m'], 1e3)} | "
             f"{_fmt(r['final_tracking_error_m'], 1e3)} | "
             f"{', '.join(f'{x:.1f}' for x in r['rms_torque_Nm'])} | "
             f"{r['torque_variation_Nm']:.1f} | {r['status']} |"
@@ -617,14 +642,15 @@ def _report(summary: dict[str, Any], figures: Iterable[str]) -> str:
         "",
         "Success: no contact with the mirror and |phi| within the clearance after 0.5 s.",
         "",
-        "| condition | controller | contact | first contact [s] "
+        "| condition | controller | contact | first contact [s] | max contact force [N] "
         "| band error after 0.5 s [mm] | status | success |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in summary["sensitivity"]:
         lines.append(
             f"| {row['variant']} | {row['controller']} | {'yes' if row['contact'] else 'no'} | "
-            f"{_fmt(row['first_contact_s'])} | {_fmt(row['band_error_after_0p5s_m'], 1e3)} | "
+            f"{_fmt(row['first_contact_s'])} | {_fmt(row['max_contact_force_N'], digits=1)} | "
+            f"{_fmt(row['band_error_after_0p5s_m'], 1e3)} | "
             f"{row['status']} | "
             f"{'yes' if row['success'] else 'no'} |"
         )

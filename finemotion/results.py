@@ -36,6 +36,8 @@ class SimulationResult:
         lambda_hat, u_cs: (T, m) the controller's multiplier and stabilizer output
             (m = 0 for the baselines).
         plant_multiplier: (T, m) the ideal plant's multiplier (m = 0 for a free plant).
+        contact_force: (T, 3) the force the real object exerts on the tool, world frame
+            [N] (a plant with an obstacle, e.g. :class:`MujocoPlant`; zero otherwise).
         theta_hat: (T, p) the parameter estimate (p = 0 for computed torque).
         controller_state: (T, nz) the controller's whole state ``z`` (``theta_hat``
             followed by any stabilizer state), enough to replay any step.
@@ -62,6 +64,7 @@ class SimulationResult:
     lambda_hat: FloatArray
     u_cs: FloatArray
     plant_multiplier: FloatArray
+    contact_force: FloatArray
     theta_hat: FloatArray
     controller_state: FloatArray
     phi: FloatArray
@@ -151,6 +154,12 @@ class SimulationResult:
         """Root-mean-square torque per joint [N m], shape (nv,)."""
         return np.sqrt(np.mean(self.tau**2, axis=0))
 
+    def max_contact_force(self) -> float:
+        """The largest contact force the real object exerted on the tool [N] (0 if none)."""
+        if not self.t.size:
+            return 0.0
+        return float(np.linalg.norm(self.contact_force, axis=1).max())
+
     def torque_variation(self) -> float:
         """Total variation of the torques, ``sum_k |tau_{k+1} - tau_k|_1`` [N m].
 
@@ -168,6 +177,7 @@ class SimulationResult:
             "duration_s": self.duration,
             "first_contact_s": contact,
             "max_penetration_m": self.max_penetration(),
+            "max_contact_force_N": self.max_contact_force(),
             "max_abs_phi_m": self.max_abs_phi(),
             "final_tracking_error_m": self.final_tracking_error(),
             "rms_torque_Nm": self.rms_torque().tolist(),
@@ -204,6 +214,8 @@ class SimulationResult:
         with np.load(Path(path), allow_pickle=False) as archive:
             meta = json.loads(str(archive["_meta"]))
             arrays = {name: archive[name] for name in archive.files if name != "_meta"}
+        # Files written before contact forces were recorded.
+        arrays.setdefault("contact_force", np.zeros((arrays["t"].size, 3)))
         return cls(**arrays, **meta)
 
     def as_dict(self) -> dict[str, Any]:

@@ -30,7 +30,7 @@ from finemotion.controllers import (
     SlotineLiController,
 )
 from finemotion.errors import ConfigError
-from finemotion.plants import FreePlant, Push
+from finemotion.plants import PLANT_NAMES, Push, true_plant
 from finemotion.results import SimulationResult
 from finemotion.robot import Robot, paper_arm
 from finemotion.simulation import simulate
@@ -114,6 +114,7 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
         lambda v: isinstance(v, list) and bool(v) and all(x in CONTROLLER_NAMES for x in v),
         f"a list of {', '.join(CONTROLLER_NAMES)}",
     ),
+    "plant": (lambda v: v in PLANT_NAMES, f"one of {', '.join(PLANT_NAMES)}"),
     "vector_any": (
         lambda v: isinstance(v, list) and bool(v) and all(_number(x) for x in v),
         "a list of numbers",
@@ -133,6 +134,7 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "dt": ("positive", False, 5e-4),
         "control_period": ("positive", False, None),
         "controllers": ("controllers", False, list(CONTROLLER_NAMES)),
+        "plant": ("plant", False, "pinocchio"),
     },
     "robot": {
         "example": ("str", False, None),
@@ -660,7 +662,7 @@ def run_scenario(scenario: Scenario, out: str | os.PathLike[str] = "results") ->
     truth = v["truth"]
     push = np.array(truth["push"], dtype=float)
     force = Push(push, truth["push_start"], truth["push_end"]) if np.any(push != 0.0) else None
-    plant = FreePlant(b.true_arm, external_force=force)
+    plant = true_plant(v[""]["plant"], b.true_arm, external_force=force, obstacle=b.surface)
     results: dict[str, SimulationResult] = {}
     for name in v[""]["controllers"]:
         results[name] = simulate(
@@ -713,14 +715,17 @@ def run_scenario(scenario: Scenario, out: str | os.PathLike[str] = "results") ->
         "",
         str(v[""]["description"]),
         "",
-        "| controller | first contact [s] | max abs(phi) [mm] | within the band | status |",
-        "|---|---|---|---|---|",
+        f"Plant: {v['']['plant']}.",
+        "",
+        "| controller | first contact [s] | max contact force [N] | max abs(phi) [mm] "
+        "| within the band | status |",
+        "|---|---|---|---|---|---|",
     ]
     for name, r in summary["runs"].items():
         contact = r["first_contact_s"]
         lines.append(
             f"| {name} | {'none' if contact is None else f'{contact:.3f}'} | "
-            f"{1e3 * r['max_abs_phi_m']:.3f} | "
+            f"{r['max_contact_force_N']:.1f} | {1e3 * r['max_abs_phi_m']:.3f} | "
             f"{'yes' if r['within_band'] else 'no'} | {r['status']} |"
         )
     lines += ["", *[f"![{f}]({f})" for f in figures], ""]

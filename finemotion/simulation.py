@@ -41,6 +41,8 @@ from finemotion.results import SimulationResult
 
 __all__ = ["INTEGRATORS", "simulate"]
 
+_EMPTY = np.zeros(0)
+
 INTEGRATORS = ("rk4", "rk45", "dop853")
 """The integrators :func:`simulate` accepts."""
 
@@ -197,7 +199,9 @@ class _Log:
         self.nz = controller.init().size
         self.theta_hat = controller.theta_hat
         self.plant_m = plant.multiplier_size
-        self.rows: list[tuple[float, FloatArray, FloatArray, FloatArray, Command, FloatArray]] = []
+        self.rows: list[
+            tuple[float, FloatArray, FloatArray, FloatArray, Command, FloatArray, FloatArray]
+        ] = []
 
     @property
     def count(self) -> int:
@@ -211,8 +215,9 @@ class _Log:
         z: FloatArray,
         cmd: Command,
         plant_lam: FloatArray,
+        contact: FloatArray,
     ) -> None:
-        self.rows.append((t, q, v, z, cmd, plant_lam))
+        self.rows.append((t, q, v, z, cmd, plant_lam, contact))
 
     def drop_last(self) -> None:
         self.rows.pop()
@@ -237,6 +242,7 @@ class _Log:
             "u": column([r[4].u_cs for r in rows], self.m),
             "cond": np.array([r[4].condition_number for r in rows], dtype=float),
             "plant_lam": column([r[5] for r in rows], self.plant_m),
+            "contact": column([r[6] for r in rows], 3),
         }
 
 
@@ -249,6 +255,7 @@ class _Stepper:
         self.flat = flat
         self.model = plant.robot.model
         self.max_velocity = check.positive(max_velocity, "max_velocity")
+        self.contact = plant.contact_force
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         return q + dq if self.flat else pin.integrate(self.model, q, dq)
@@ -263,13 +270,21 @@ class _Stepper:
                 reason="runaway velocity" if math.isfinite(speed) else "non-finite state",
             )
 
-    def rk4_hold(
+    def hold(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """One RK4 step of the plant under a held torque; also the multiplier at ``t``."""
-        accel, integrate = self.plant.acceleration, self.integrate
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """One step of the plant under a held torque; also its multiplier and contact at ``t``.
+
+        RK4 on the plant's accelerations, unless the plant steps itself.
+        """
+        plant = self.plant
+        if plant.steps_held_torque:
+            q_next, v_next = plant.advance(t, q, v, tau, h)
+            return q_next, v_next, _EMPTY, self.contact()
+        accel, integrate = plant.acceleration, self.integrate
         half = 0.5 * h
         a1, lam = accel(t, q, v, tau)
+        contact = self.contact()
         v2 = v + half * a1
         a2, _ = accel(t + half, integrate(q, half * v), v2, tau)
         v3 = v + half * a2
@@ -281,6 +296,7 @@ class _Stepper:
             integrate(q, sixth * (v + 2.0 * (v2 + v3) + v4)),
             v + sixth * (a1 + 2.0 * (a2 + a3) + a4),
             lam,
+            contact,
         )
 
     def run_rk4(
@@ -309,13 +325,18 @@ class _Stepper:
                         cmd, z_dot = step(t, q, v, z)
                     z = z + (substeps * h) * z_dot
                 q_now, v_now = q, v
-                q, v, lam = self.rk4_hold(t, q, v, cmd.tau, h)
-                log.write(t, q_now, v_now, z_now, cmd, lam)
+                try:
+                    q, v, lam, contact = self.hold(t, q, v, cmd.tau, h)
+                except SimulationDivergedError:
+                    # The sample at t was computed before the plant failed: keep it.
+                    log.write(t, q_now, v_now, z_now, cmd, np.zeros(log.plant_m), self.contact())
+                    raise
+                log.write(t, q_now, v_now, z_now, cmd, lam, contact)
             else:
                 if k:
                     cmd, z_dot = step(t, q, v, z)
                 a1, lam = accel(t, q, v, cmd.tau)
-                log.write(t, q, v, z, cmd, lam)
+                log.write(t, q, v, z, cmd, lam, self.contact())
                 tm = t + half
                 q2, v2, z2 = integrate(q, half * v), v + half * a1, z + half * z_dot
                 c2, zd2 = step(tm, q2, v2, z2)
@@ -337,7 +358,7 @@ class _Stepper:
         if not substeps or n % substeps == 0:
             cmd, _ = step(t, q, v, z)
         _, lam = accel(t, q, v, cmd.tau)
-        log.write(t, q, v, z, cmd, lam)
+        log.write(t, q, v, z, cmd, lam, self.contact())
 
     def run_adaptive(
         self,
@@ -378,7 +399,7 @@ class _Stepper:
             cmd = held if held is not None else step(t, q, v, z)[0]
             _, lam = accel(t, q, v, cmd.tau)
             self.check(t, q, v)
-            log.write(t, q, v, z, cmd, lam)
+            log.write(t, q, v, z, cmd, lam, self.contact())
 
         h = float(times[1] - times[0])
         chunks = (
@@ -499,6 +520,7 @@ def _measure(
         lambda_hat=logs["lam"],
         u_cs=logs["u"],
         plant_multiplier=logs["plant_lam"],
+        contact_force=logs["contact"],
         theta_hat=logs["theta"],
         controller_state=logs["z"],
         phi=phi,

@@ -169,6 +169,13 @@ def test_identify_command(capsys):
     assert out["max_relative_base_error"] < 1e-6
     assert max(out["prediction_rms_identified_Nm"]) < 1e-6
     assert max(out["prediction_rms_nominal_minus_10pct_Nm"]) > 1e-2
+    # Data from MuJoCo, an engine the identification does not share, gives the same answer.
+    args = ["identify", "--duration", "1.5", "--frequencies", "1.1", "2.9", "--plant", "mujoco"]
+    assert main(args) == 0
+    on_mujoco = json.loads(capsys.readouterr().out)
+    assert on_mujoco["samples"] == out["samples"]
+    assert on_mujoco["max_relative_base_error"] < 1e-6
+    assert max(on_mujoco["prediction_rms_identified_Nm"]) < 1e-6
 
 
 def test_choose_excitation_picks_the_best_conditioned_candidates():

@@ -160,6 +160,10 @@ def test_readme_examples_run(tmp_path, monkeypatch):
     assert result.completed
     assert result.first_contact_time() is None
     assert result.max_band_error(after=0.5) < 1e-3
+    # The last run is on MuJoCo with the mirror as a body, which the fine-motion run never meets.
+    assert result.config["plant"]["name"] == "mujoco"
+    assert result.config["plant"]["obstacle"].startswith("PlaneSurface")
+    assert result.max_contact_force() == 0.0
 
 
 def test_readme_command_table_names_every_subcommand():

@@ -138,3 +138,64 @@ def test_scenario_round_trip_and_errors():
     assert PaperScenario.from_dict(json.loads(json.dumps(s.to_dict()))) == s
     with pytest.raises(fm.ConfigError, match="elbow must be 'down' or 'up'"):
         PaperScenario(elbow="sideways")
+    with pytest.raises(fm.ConfigError, match=r"plant must be one of \('pinocchio', 'mujoco'\)"):
+        PaperScenario(plant="bullet")
+    assert PaperScenario.from_dict(PaperScenario(plant="mujoco").to_dict()).plant == "mujoco"
+
+
+@pytest.fixture(scope="module")
+def quick_on_mujoco(tmp_path_factory):
+    from finemotion.cli import main
+
+    out = tmp_path_factory.mktemp("mujoco")
+    assert main(["reproduce", "--quick", "--plant", "mujoco", "--out", str(out)]) == 0
+    return json.loads((out / "summary.json").read_text()), (out / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_reproduce_on_mujoco_gives_the_same_table_but_for_what_contact_changes(
+    quick, quick_on_mujoco
+):
+    _, pinocchio = quick
+    mujoco, report = quick_on_mujoco
+    assert mujoco["scenario"]["plant"] == "mujoco"
+    assert pinocchio["scenario"]["plant"] == "pinocchio"
+    assert [c["verdict"] for c in mujoco["claims"]] == [c["verdict"] for c in pinocchio["claims"]]
+    for a, b in zip(pinocchio["sensitivity"], mujoco["sensitivity"], strict=True):
+        assert (a["variant"], a["controller"]) == (b["variant"], b["controller"])
+        assert (a["contact"], a["success"], a["status"]) == (
+            b["contact"],
+            b["success"],
+            b["status"],
+        )
+    for name, a in pinocchio["runs"].items():
+        b = mujoco["runs"][name]
+        if a["first_contact_s"] is None:
+            # No contact, nothing differs but rounding (the paper's law sampled at 1 kHz
+            # chatters, and its rounding differences grow to micrometres).
+            tolerance = 1e-4 if name == "fine_motion_sliding_1khz" else 1e-9
+            assert b["first_contact_s"] is None
+            assert b["max_contact_force_N"] == 0.0
+            assert b["max_abs_phi_m"] == pytest.approx(a["max_abs_phi_m"], abs=tolerance)
+        else:
+            # The baselines hit the mirror at the same instant; on MuJoCo it pushes back.
+            assert b["first_contact_s"] == pytest.approx(a["first_contact_s"], abs=1e-5)
+            assert a["max_contact_force_N"] == 0.0
+            assert b["max_contact_force_N"] > 50.0
+            assert b["max_penetration_m"] < a["max_penetration_m"]
+    slotine = pinocchio["runs"]["slotine_li"], mujoco["runs"]["slotine_li"]
+    assert slotine[0]["max_penetration_m"] > 10e-3  # through thin air
+    assert slotine[1]["max_penetration_m"] < 1e-3  # against the MuJoCo mirror
+    assert "| max contact force [N] |" in report
+
+
+def test_reproduce_cli_rejects_an_unknown_plant(capsys):
+    from finemotion.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["reproduce", "--plant", "bullet"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --plant: invalid choice: 'bullet'" in err
+    assert "pinocchio" in err.split("choose from")[1]
+    assert "mujoco" in err.split("choose from")[1]

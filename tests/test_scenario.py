@@ -8,7 +8,7 @@ import pytest
 
 import finemotion as fm
 from finemotion.cli import main
-from finemotion.scenario import list_scenarios, load_scenario, parse_scenario
+from finemotion.scenario import list_scenarios, load_scenario, parse_scenario, run_scenario
 
 MINIMAL = {
     "name": "t",
@@ -84,6 +84,10 @@ def test_defaults_are_filled_in():
             r"exactly one of 'example', 'urdf' or 'paper_arm = true'",
         ),
         (
+            variant(top={"plant": "bullet"}),
+            r"top level key 'plant' must be one of pinocchio, mujoco, got 'bullet'",
+        ),
+        (
             variant(top={"control_period": 7e-4}),
             r"control_period \(0.0007\) must be a whole multiple of dt",
         ),
@@ -157,3 +161,34 @@ def test_shipped_tasks_keep_the_tool_on_the_growth_surface(name, tmp_path):
     assert fine["status"] == "completed"
     assert fine["first_contact_s"] is None
     assert fine["max_abs_phi_m"] < 0.5 * scenario.section("surface")["clearance"]
+
+
+@pytest.mark.slow
+def test_plant_key_switches_a_scenario_to_mujoco_with_the_object_as_a_body(tmp_path):
+    shipped = list_scenarios()["paper_mirror"].read_text()
+    runs = {}
+    for plant in ("pinocchio", "mujoco"):
+        path = tmp_path / f"{plant}.toml"
+        text = shipped.replace("duration = 3.0", f'duration = 0.3\nplant = "{plant}"')
+        path.write_text(text + "\n[outputs]\nfigures = false\nanimation = false\n")
+        scenario = load_scenario(path)
+        assert scenario.section("")["plant"] == plant
+        runs[plant] = run_scenario(scenario, tmp_path / plant)["runs"]
+    for name in ("fine_motion", "slotine_li", "computed_torque"):
+        assert runs["mujoco"][name]["status"] == "completed"
+    # The fine-motion run never touches: both engines give the same run.
+    fine = runs["pinocchio"]["fine_motion"], runs["mujoco"]["fine_motion"]
+    assert fine[0]["first_contact_s"] is None
+    assert fine[1]["first_contact_s"] is None
+    assert fine[1]["max_abs_phi_m"] == pytest.approx(fine[0]["max_abs_phi_m"], rel=1e-9)
+    assert fine[1]["max_contact_force_N"] == 0.0
+    # Computed torque hits the mirror: MuJoCo pushes back, Pinocchio lets it through.
+    hit = runs["pinocchio"]["computed_torque"], runs["mujoco"]["computed_torque"]
+    assert hit[0]["first_contact_s"] is not None
+    assert hit[1]["first_contact_s"] == pytest.approx(hit[0]["first_contact_s"], abs=1e-5)
+    assert hit[0]["max_contact_force_N"] == 0.0
+    assert hit[1]["max_contact_force_N"] > 50.0
+    assert hit[1]["max_penetration_m"] < hit[0]["max_penetration_m"]
+    report = (tmp_path / "mujoco" / "report.md").read_text()
+    assert "max contact force [N]" in report
+    assert "Plant: mujoco." in report

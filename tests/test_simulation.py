@@ -338,6 +338,7 @@ def synthetic_result(t, clearance, phi_dot, tau):
         lambda_hat=zeros[:, :1],
         u_cs=zeros[:, :1],
         plant_multiplier=zeros[:, :0],
+        contact_force=np.outer(np.maximum(-clearance[:, 0], 0.0), [-1e4, 0.0, 0.0]),
         theta_hat=zeros[:, :0],
         controller_state=zeros[:, :0],
         phi=clearance - 0.001,
@@ -371,8 +372,11 @@ def test_result_metrics():
     never = synthetic_result(t, np.full((11, 1), 0.001), np.zeros((11, 1)), tau)
     assert never.first_contact_time() is None
     assert never.max_penetration() == 0.0
+    assert result.max_contact_force() == pytest.approx(40.0)  # 1e4 N/m at 4 mm deep
+    assert never.max_contact_force() == 0.0
     summary = result.summary()
     assert summary["first_contact_s"] == pytest.approx(0.6)
+    assert summary["max_contact_force_N"] == pytest.approx(40.0)
     with pytest.raises(fm.ConfigError, match="status must be one of"):
         synthetic_result(t, clearance, clearance, tau).__class__(
             **{**result.as_dict(), "status": "exploded"}
