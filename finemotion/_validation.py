@@ -124,3 +124,11 @@ def positive(x: float, name: str, *, allow_zero: bool = False) -> float:
         rule = ">= 0" if allow_zero else "> 0"
         raise ConfigError(f"{name} must be finite and {rule}, got {x!r}", name=name, value=x)
     return value
+
+
+def whole_multiple(value: float, unit: float) -> int | None:
+    """``value / unit`` when it is a whole number >= 1 (to 1e-9 relative), else ``None``."""
+    count = round(value / unit)
+    if count < 1 or abs(count * unit - value) > 1e-9 * max(1.0, value):
+        return None
+    return count

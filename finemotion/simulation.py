@@ -112,8 +112,8 @@ def simulate(
         )
     duration = check.positive(duration, "duration")
     dt = check.positive(dt, "dt")
-    n_steps = round(duration / dt)
-    if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
+    n_steps = check.whole_multiple(duration, dt)
+    if n_steps is None:
         raise ConfigError(
             f"duration ({duration} s) must be a whole number of steps dt ({dt} s)",
             name="dt",
@@ -122,13 +122,14 @@ def simulate(
     substeps = 1
     if control_period is not None:
         period = check.positive(control_period, "control_period")
-        substeps = round(period / dt)
-        if substeps < 1 or abs(substeps * dt - period) > 1e-9 * period:
+        held = check.whole_multiple(period, dt)
+        if held is None:
             raise ConfigError(
                 f"control_period ({period} s) must be a whole multiple of dt ({dt} s)",
                 name="control_period",
                 value=period,
             )
+        substeps = held
         if n_steps % substeps:
             raise ConfigError(
                 f"duration ({duration} s) must be a whole number of control periods ({period} s)",

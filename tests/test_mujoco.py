@@ -297,6 +297,14 @@ def test_mujoco_rk4_is_classical_rk4_and_timestep_splits_the_step(paper):
         ({"contact_solref": (0.01,)}, "contact_solref must be"),
         ({"contact_friction": -0.1}, "contact_friction"),
         ({"payload": "camera"}, "payload must be a finemotion.Payload"),
+        (
+            {"obstacle": fm.SphereSurface([2.0, 0.0, 0.0], 5e-4)},
+            "a sphere obstacle needs a radius above 0.001 m, got 0.0005",
+        ),
+        (
+            {"obstacle": fm.CylinderSurface([2.0, 0.0, 0.0], [0, 0, 1], 1e-3)},
+            "a cylinder obstacle needs a radius above 0.001 m, got 0.001",
+        ),
     ],
 )
 def test_bad_arguments_name_the_value(paper, kwargs, match):

@@ -160,6 +160,7 @@ class MujocoPlant(Plant):
         )
         self._friction = check.positive(contact_friction, "contact_friction", allow_zero=True)
         self._payloads: list[Payload] = []
+        self._steps: dict[float, int] = {}
         self._spec = self._build_spec()
         self._compile()
         self._check_joints()
@@ -481,13 +482,16 @@ class MujocoPlant(Plant):
     ) -> tuple[FloatArray, FloatArray]:
         mujoco, m, d = self._mj, self._m, self._d
         timestep = h if self._timestep is None else self._timestep
-        steps = round(h / timestep)
-        if steps < 1 or abs(steps * timestep - h) > 1e-9 * h:
-            raise ConfigError(
-                f"MujocoPlant timestep ({timestep} s) must divide the simulation step ({h} s)",
-                name="timestep",
-                value=timestep,
-            )
+        steps = self._steps.get(h)
+        if steps is None:
+            steps = check.whole_multiple(h, timestep)
+            if steps is None:
+                raise ConfigError(
+                    f"MujocoPlant timestep ({timestep} s) must divide the simulation step ({h} s)",
+                    name="timestep",
+                    value=timestep,
+                )
+            self._steps[h] = steps
         m.opt.timestep = timestep
         self._set(q, v)
         d.time = t
@@ -575,30 +579,29 @@ def _obstacle_geom(mujoco: Any, surface: Surface) -> dict[str, Any]:
             "quat": _z_to(n),
         }
     if isinstance(surface, SphereSurface):
-        if surface.radius <= r:
-            raise ConfigError(
-                f"a sphere obstacle needs a radius above {r} m, got {surface.radius}",
-                name="obstacle",
-                value=surface.radius,
-            )
         return {
             "type": mujoco.mjtGeom.mjGEOM_SPHERE,
-            "size": [surface.radius - r, 0.0, 0.0],
+            "size": [_shrunk_radius(surface, "sphere"), 0.0, 0.0],
             "pos": surface.center,
         }
     if isinstance(surface, CylinderSurface):
-        if surface.radius <= r:
-            raise ConfigError(
-                f"a cylinder obstacle needs a radius above {r} m, got {surface.radius}",
-                name="obstacle",
-                value=surface.radius,
-            )
         return {
             "type": mujoco.mjtGeom.mjGEOM_CYLINDER,
-            "size": [surface.radius - r, _CYLINDER_HALF_LENGTH, 0.0],
+            "size": [_shrunk_radius(surface, "cylinder"), _CYLINDER_HALF_LENGTH, 0.0],
             "pos": surface.point,
             "quat": _z_to(surface.axis),
         }
     raise ConfigError(  # pragma: no cover - the constructor checks the kind
         f"obstacle must be one of {OBSTACLE_KINDS}, got {surface!r}", name="obstacle"
     )
+
+
+def _shrunk_radius(surface: SphereSurface | CylinderSurface, kind: str) -> float:
+    """The radius of the obstacle geom: the surface's less :data:`TOOL_RADIUS`."""
+    if surface.radius <= TOOL_RADIUS:
+        raise ConfigError(
+            f"a {kind} obstacle needs a radius above {TOOL_RADIUS} m, got {surface.radius}",
+            name="obstacle",
+            value=surface.radius,
+        )
+    return surface.radius - TOOL_RADIUS
