@@ -40,6 +40,7 @@ nav:
       - Results and metrics: concepts/results.md
       - Visualization: concepts/visualization.md
       - Scenario files: concepts/scenarios.md
+      - Robustness campaigns: concepts/campaigns.md
   - Theory: theory.md
   - Examples:
       - Paper reproduction: notebooks/01_paper_reproduction.ipynb
@@ -49,5 +50,6 @@ nav:
   - Reproducing the paper:
       - Choices and findings: reproduction.md
       - The report of a run: report/report.md
+      - "The paper's claim at scale: sampled control": campaigns/paper_claim/report.md
   - Bring your own URDF arm: own_arm.md
   - API reference: api.md

@@ -70,8 +70,18 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from finemotion.bench import BENCH_ROBOTS, format_table, run_benchmarks
+    from finemotion.bench import (
+        BENCH_ROBOTS,
+        campaign_throughput,
+        format_campaign_table,
+        format_table,
+        run_benchmarks,
+    )
 
+    if args.campaign:
+        rates = campaign_throughput(samples=args.samples)
+        print(json.dumps(rates, indent=2) if args.json else format_campaign_table(rates))
+        return 0
     robots = tuple(args.robots) if args.robots else BENCH_ROBOTS
     results = run_benchmarks(robots, min_time=args.min_time)
     print(json.dumps(results, indent=2) if args.json else format_table(results))
@@ -117,6 +127,31 @@ def _run(args: argparse.Namespace) -> int:
     summary = run_scenario(scenario, args.out)
     print(f"wrote {args.out}/summary.json, {args.out}/report.md")
     _print_runs(summary["runs"], 18)
+    return 0
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    from finemotion.campaign import load_campaign, run_campaign
+
+    campaign = load_campaign(args.campaign)
+    if args.samples is not None:
+        campaign = campaign.with_samples(args.samples)
+    out = args.out if args.out is not None else os.path.join("results", campaign.name)
+    result = run_campaign(
+        campaign,
+        executor=args.executor,
+        max_workers=args.workers,
+        progress=not args.quiet,
+        out=out,
+    )
+    written = result.save(out, format=args.format, figures=not args.no_figures)
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    for r in result.success_rates().to_dict("records"):
+        print(
+            f"  {r['controller']:<30} success {r['successes']:>5}/{r['runs']:<5} "
+            f"{r['rate']:.3f} [{r['wilson_low']:.3f}, {r['wilson_high']:.3f}]  "
+            f"contacts {r['contacts']}  diverged {r['diverged']}  errors {r['errors']}"
+        )
     return 0
 
 
@@ -243,8 +278,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ident.set_defaults(run=_identify)
 
+    camp = sub.add_parser(
+        "campaign", help="a robustness campaign: a scenario under many drawn conditions"
+    )
+    camp.add_argument("campaign", help="a campaign .toml file, or a shipped campaign's name")
+    camp.add_argument("--samples", type=int, default=None, help="conditions (default: the file's)")
+    camp.add_argument(
+        "--executor",
+        default="local",
+        help="local (default: processes on this machine), dask (a LocalCluster on 127.0.0.1), "
+        "or a Dask scheduler address tcp://host:port or tls://host:port",
+    )
+    camp.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    camp.add_argument("--out", default=None, help="output directory (default ./results/NAME)")
+    camp.add_argument("--format", choices=("parquet", "csv"), default="parquet")
+    camp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    camp.add_argument("--quiet", action="store_true", help="no progress bar")
+    camp.set_defaults(run=_campaign)
+
     bench = sub.add_parser("bench", help="time the hot calls beside the bare Pinocchio calls")
     bench.add_argument("--json", action="store_true", help="print JSON")
+    bench.add_argument(
+        "--campaign",
+        action="store_true",
+        help="instead: campaign conditions per minute, local pool and Dask, 1 and 2 workers",
+    )
+    bench.add_argument("--samples", type=int, default=24, help="conditions per --campaign timing")
     bench.add_argument("--robots", nargs="+", default=None, help="paper_arm, ur5, panda, ...")
     bench.add_argument("--min-time", type=float, default=0.05, help="seconds per timing repeat")
     bench.set_defaults(run=_bench)

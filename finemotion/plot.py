@@ -17,15 +17,21 @@ from finemotion.results import SimulationResult
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from finemotion.campaign import CampaignResult
 
 __all__ = [
     "controller_colours",
+    "plot_band_error_histogram",
     "plot_clearance",
     "plot_condition",
     "plot_joint_errors",
     "plot_lyapunov",
     "plot_multiplier",
+    "plot_outcomes",
     "plot_parameters",
+    "plot_success_rates",
     "plot_torques",
     "plot_tracking_error",
 ]
@@ -204,3 +210,83 @@ def plot_parameters(
 def plot_lyapunov(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
     """``V(t)`` of eq. (20) (fine-motion runs), log scale."""
     return _plot_log(results, "V", "V [J]", ax, kwargs)
+
+
+# ---------------------------------------------------------------------- campaigns
+
+
+def plot_success_rates(result: CampaignResult, *, ax: Axes | None = None) -> Axes:
+    """Success rate per controller, with its 95 % Wilson interval as an error bar."""
+    ax = _axes(ax)
+    rates = result.success_rates()
+    names = list(rates["controller"])
+    colours = controller_colours(names)
+    rate = rates["rate"].to_numpy()
+    # Rounding can put the rate a hair outside its interval when it sits at an end.
+    below = np.maximum(rate - rates["wilson_low"].to_numpy(), 0.0)
+    above = np.maximum(rates["wilson_high"].to_numpy() - rate, 0.0)
+    ax.bar(names, rate, color=[colours[n] for n in names], yerr=[below, above], capsize=4)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("success rate")
+    ax.set_title(f"{result.campaign.name}: {result.campaign.samples} conditions")
+    ax.tick_params(axis="x", labelrotation=20)
+    return ax
+
+
+def plot_outcomes(result: CampaignResult, parameters: list[str]) -> Figure:
+    """Band error against each varied parameter, one panel each: where failures live.
+
+    Successes are dots, failures crosses, one colour per controller; the band's
+    half-width (the clearance) is the dashed line. The band error is drawn on a log axis
+    in mm.
+    """
+    import matplotlib.pyplot as plt
+
+    table = result.table
+    names = list(result.campaign.controllers)
+    colours = controller_colours(names)
+    columns = min(3, len(parameters))
+    rows = -(-len(parameters) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(4.4 * columns, 3.2 * rows), squeeze=False)
+    delta = float(result.campaign.scenario.get("surface", {}).get("clearance", np.nan))
+    for ax, parameter in zip(axes.flat, parameters, strict=False):
+        for name in names:
+            mine = table[table["controller"] == name]
+            band = np.maximum(1e3 * mine["band_error_m"].astype(float).to_numpy(), 1e-6)
+            ok = mine["success"].to_numpy(dtype=bool)
+            x = mine[parameter].astype(float).to_numpy()
+            ax.scatter(x[ok], band[ok], s=6, color=colours[name], label=name)
+            ax.scatter(x[~ok], band[~ok], s=14, marker="x", color=colours[name])
+        ax.axhline(1e3 * delta, color="k", linestyle="--", linewidth=0.8)
+        ax.set_yscale("log")
+        ax.set_xlabel(parameter)
+        ax.set_ylabel("band error [mm]")
+    for ax in list(axes.flat)[len(parameters) :]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7, markerscale=2)
+    fig.tight_layout()
+    return fig
+
+
+def plot_band_error_histogram(result: CampaignResult, *, ax: Axes | None = None) -> Axes:
+    """Histograms of the band error (log-spaced bins, mm), one per controller."""
+    ax = _axes(ax)
+    table = result.table
+    names = list(result.campaign.controllers)
+    colours = controller_colours(names)
+    values = 1e3 * table["band_error_m"].astype(float).to_numpy()
+    finite = values[np.isfinite(values) & (values > 0)]
+    low = max(finite.min(), 1e-6) if finite.size else 1e-6
+    high = max(finite.max(), 10 * low) if finite.size else 1.0
+    bins = np.geomspace(low, high, 40).tolist()
+    for name in names:
+        band = 1e3 * table.loc[table["controller"] == name, "band_error_m"].astype(float)
+        band = band[np.isfinite(band) & (band > 0)]
+        ax.hist(band, bins=bins, histtype="step", color=colours[name], label=name)
+    delta = float(result.campaign.scenario.get("surface", {}).get("clearance", np.nan))
+    ax.axvline(1e3 * delta, color="k", linestyle="--", linewidth=0.8, label="clearance")
+    ax.set_xscale("log")
+    ax.set_xlabel("band error after settling [mm]")
+    ax.set_ylabel("runs")
+    ax.legend(fontsize=7)
+    return ax

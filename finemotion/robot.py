@@ -504,6 +504,7 @@ class Robot:
         inertia_scale: float = 1.0,
         relative_noise: float = 0.0,
         rng: np.random.Generator | None = None,
+        link_scales: ArrayLike | None = None,
     ) -> Robot:
         """A new Robot with wrong inertial parameters: the controller's belief.
 
@@ -522,6 +523,12 @@ class Robot:
             inertia_scale: factor on every rotational inertia about the centre of mass, > 0.
             relative_noise: standard deviation of the random relative error, >= 0.
             rng: random generator; required for reproducibility when ``relative_noise > 0``.
+            link_scales: a further factor per moving body (in joint order), on its mass and
+                its rotational inertia alike (payloads on it included), shape (number of
+                joints,), each > 0.
+
+        Raises:
+            ConfigError: a non-positive scale, ``link_scales`` of the wrong size.
         """
         mass_scale = check.positive(mass_scale, "mass_scale")
         inertia_scale = check.positive(inertia_scale, "inertia_scale")
@@ -529,15 +536,26 @@ class Robot:
         if noise > 0.0 and rng is None:
             rng = np.random.default_rng()
         model = self._model.copy()
+        links = np.ones(model.njoints - 1)
+        if link_scales is not None:
+            links = check.vector(link_scales, model.njoints - 1, "link_scales")
+            if not np.all(links > 0.0):
+                raise ConfigError(
+                    f"link_scales must all be > 0, got {links.tolist()}",
+                    name="link_scales",
+                    value=links,
+                )
         for j in range(1, model.njoints):
-            body = _scaled(model.inertias[j], mass_scale, inertia_scale)
+            link = float(links[j - 1])
+            body = _scaled(model.inertias[j], mass_scale * link, inertia_scale * link)
             if noise > 0.0 and rng is not None:
                 body = _noisy(body, noise, rng)
             model.inertias[j] = body
-        payloads = [
-            replace(p, inertia=_scaled(p.inertia, mass_scale, inertia_scale))
-            for p in self._payloads
-        ]
+        payloads = []
+        for p in self._payloads:
+            link = float(links[model.frames[model.getFrameId(p.frame)].parentJoint - 1])
+            scaled = _scaled(p.inertia, mass_scale * link, inertia_scale * link)
+            payloads.append(replace(p, inertia=scaled))
         return self._derived(model, payloads)
 
     def with_payload(

@@ -14,8 +14,10 @@ import json
 import math
 import os
 import sys
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -114,10 +116,18 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
         lambda v: isinstance(v, list) and bool(v) and all(x in CONTROLLER_NAMES for x in v),
         f"a list of {', '.join(CONTROLLER_NAMES)}",
     ),
+    "period": (
+        lambda v: v == "continuous" or (_number(v) and v > 0),
+        'a number > 0 [s], or "continuous"',
+    ),
     "plant": (lambda v: v in PLANT_NAMES, f"one of {', '.join(PLANT_NAMES)}"),
     "vector_any": (
         lambda v: isinstance(v, list) and bool(v) and all(_number(x) for x in v),
         "a list of numbers",
+    ),
+    "vector_positive": (
+        lambda v: isinstance(v, list) and bool(v) and all(_number(x) and x > 0 for x in v),
+        "a list of numbers > 0",
     ),
     "directions": (
         lambda v: isinstance(v, list) and len(v) >= 2 and all(_vector(3)(x) for x in v),
@@ -132,7 +142,7 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "description": ("str", False, ""),
         "duration": ("positive", True, None),
         "dt": ("positive", False, 5e-4),
-        "control_period": ("positive", False, None),
+        "control_period": ("period", False, None),
         "controllers": ("controllers", False, list(CONTROLLER_NAMES)),
         "plant": ("plant", False, "pinocchio"),
     },
@@ -200,12 +210,15 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "inertia_scale": ("positive", False, 1.0),
         "payload_mass": ("non_negative", False, 0.0),
         "payload_com": ("vector3", False, [0.0, 0.0, 0.0]),
+        "link_scales": ("vector_positive", False, None),
         "push": ("vector3", False, [0.0, 0.0, 0.0]),
         "push_start": ("non_negative", False, 1.0),
         "push_end": ("non_negative", False, 1.5),
     },
     "start": {
         "offset": ("vector_any", False, None),
+        "along": ("number", False, 0.0),
+        "off": ("number", False, 0.0),
     },
     "outputs": {
         "figures": ("bool", False, True),
@@ -360,6 +373,8 @@ def _cross_check(v: dict[str, dict[str, Any]], source: str) -> None:
             "multiplier",
         )
     top = v[""]
+    if top["control_period"] == "continuous":
+        top["control_period"] = None
     if top["control_period"] is not None:
         ratio = top["control_period"] / top["dt"]
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -610,28 +625,94 @@ class _Built:
 
 
 def build(scenario: Scenario) -> _Built:
-    """Robot, truth, surface, constraint, desired trajectory and start of a scenario."""
+    """Robot, truth, surface, constraint, desired trajectory and start of a scenario.
+
+    The nominal robot, the surface and the planned trajectory depend on the robot, surface
+    and path sections and the duration only; they are cached per process and thread, so the
+    conditions of a campaign plan each task once.
+    """
     v = scenario.values
-    robot = build_robot(v, scenario.source)
-    surface = build_surface(v["surface"])
-    constraint = Constraint(robot, surface, v["surface"]["clearance"])
-    path = build_path(v, surface)
-    guess = v["robot"]["q_guess"]
-    trajectory = plan_on_surface(
-        constraint,
-        path,
-        duration=v[""]["duration"],
-        q_guess=None if guess is None else np.broadcast_to(guess, (robot.nq,)),
+    task = {k: v[k] for k in ("robot", "surface", "path")}
+    key = json.dumps(
+        {**task, "duration": v[""]["duration"], "source": str(scenario.source or "")},
+        sort_keys=True,
     )
+    robot, surface, constraint, trajectory = _planned(key, threading.get_ident())
     truth = v["truth"]
-    true_arm = robot.perturbed(mass_scale=truth["mass_scale"], inertia_scale=truth["inertia_scale"])
+    true_arm = robot.perturbed(
+        mass_scale=truth["mass_scale"],
+        inertia_scale=truth["inertia_scale"],
+        link_scales=truth["link_scales"],
+    )
     if truth["payload_mass"] > 0:
         true_arm = true_arm.with_payload(truth["payload_mass"], com=truth["payload_com"])
     start = v["start"]
     q0 = trajectory.evaluate(0.0).q
     if start["offset"] is not None:
         q0 = constraint.project(robot.integrate(q0, np.broadcast_to(start["offset"], (robot.nv,))))
+    if start["along"] != 0.0 or start["off"] != 0.0:
+        q0 = _moved_start(constraint, trajectory, q0, start["along"], start["off"])
     return _Built(robot, true_arm, surface, constraint, trajectory, q0)
+
+
+@lru_cache(maxsize=16)
+def _planned(key: str, thread: int) -> tuple[Robot, Surface, Constraint, Any]:
+    """The nominal robot, surface, constraint and planned trajectory of a task (cached)."""
+    values = json.loads(key)
+    source = Path(values["source"]) if values["source"] else None
+    robot = build_robot(values, source)
+    surface = build_surface(values["surface"])
+    constraint = Constraint(robot, surface, values["surface"]["clearance"])
+    path = build_path(values, surface)
+    guess = values["robot"]["q_guess"]
+    trajectory = plan_on_surface(
+        constraint,
+        path,
+        duration=values["duration"],
+        q_guess=None if guess is None else np.broadcast_to(guess, (robot.nq,)),
+    )
+    return robot, surface, constraint, trajectory
+
+
+def _moved_start(constraint: Constraint, trajectory: Any, q0: Any, along: float, off: float) -> Any:
+    """The start moved ``along`` the path's first direction on the growth surface, then
+    ``off`` it along its normal (positive away from the object) [m]."""
+    robot = constraint.robot
+    x0 = robot.tool_position(q0)
+    direction = np.zeros(3)
+    for t in np.linspace(0.0, trajectory.duration, 201)[1:]:
+        direction = robot.tool_position(trajectory.evaluate(float(t)).q) - x0
+        if np.linalg.norm(direction) > 1e-6:
+            break
+    if not np.linalg.norm(direction) > 1e-6:
+        raise ConfigError(
+            "[start] 'along' needs a path that moves; this one stays at its start",
+            name="along",
+            value=along,
+        )
+    q = _reach(robot, q0, x0 + along * direction / np.linalg.norm(direction))
+    q = constraint.project(q)
+    if off != 0.0:
+        x = robot.tool_position(q)
+        gradient = constraint.surface.gradient(x)[0]
+        q = _reach(robot, q, x + off * gradient / np.linalg.norm(gradient))
+    return q
+
+
+def _reach(robot: Robot, q: Any, target: Any) -> Any:
+    """Newton steps of the tool point onto ``target`` from ``q`` (minimum-norm steps)."""
+    for _ in range(100):
+        error = target - robot.tool_position(q)
+        if np.linalg.norm(error) < 1e-12:
+            return q
+        J = robot.tool_jacobian(q)
+        q = robot.integrate(q, np.linalg.lstsq(J, error, rcond=None)[0])
+    raise ConfigError(
+        f"[start] the tool cannot reach {np.round(target, 6).tolist()} m from the desired start "
+        f"(left {np.linalg.norm(target - robot.tool_position(q)):.3g} m away)",
+        name="start",
+        value=target.tolist(),
+    )
 
 
 def _controller(name: str, v: dict[str, dict[str, Any]], b: _Built) -> Controller:
@@ -655,25 +736,38 @@ def _controller(name: str, v: dict[str, dict[str, Any]], b: _Built) -> Controlle
     )
 
 
-def run_scenario(scenario: Scenario, out: str | os.PathLike[str] = "results") -> dict[str, Any]:
-    """Run every controller of a scenario; write summary, report, figures and animation."""
-    v = scenario.values
-    b = build(scenario)
+def _run(v: dict[str, dict[str, Any]], b: _Built, controller: str) -> SimulationResult:
     truth = v["truth"]
     push = np.array(truth["push"], dtype=float)
     force = Push(push, truth["push_start"], truth["push_end"]) if np.any(push != 0.0) else None
     plant = true_plant(v[""]["plant"], b.true_arm, external_force=force, obstacle=b.surface)
-    results: dict[str, SimulationResult] = {}
-    for name in v[""]["controllers"]:
-        results[name] = simulate(
-            plant,
-            _controller(name, v, b),
-            duration=v[""]["duration"],
-            dt=v[""]["dt"],
-            q0=b.q0,
-            control_period=v[""]["control_period"],
-            task=b.constraint,
+    return simulate(
+        plant,
+        _controller(controller, v, b),
+        duration=v[""]["duration"],
+        dt=v[""]["dt"],
+        q0=b.q0,
+        control_period=v[""]["control_period"],
+        task=b.constraint,
+    )
+
+
+def run_built(scenario: Scenario, controller: str) -> SimulationResult:
+    """Run one controller (one of :data:`CONTROLLER_NAMES`) of a scenario, nothing written."""
+    if controller not in CONTROLLER_NAMES:
+        raise ConfigError(
+            f"controller must be one of {CONTROLLER_NAMES}, got {controller!r}",
+            name="controller",
+            value=controller,
         )
+    return _run(scenario.values, build(scenario), controller)
+
+
+def run_scenario(scenario: Scenario, out: str | os.PathLike[str] = "results") -> dict[str, Any]:
+    """Run every controller of a scenario; write summary, report, figures and animation."""
+    v = scenario.values
+    b = build(scenario)
+    results = {name: _run(v, b, name) for name in v[""]["controllers"]}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     delta = float(v["surface"]["clearance"])

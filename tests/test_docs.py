@@ -75,3 +75,22 @@ def test_identification_example_runs_and_says_what_it_prints():
     # link 1's mass alone is not a base parameter: "fitted at 25.6 kg against a true 10 kg"
     assert namespace["belief"].parameters[0] == pytest.approx(25.6, rel=0.01)
     assert namespace["true_arm"].parameters[0] == pytest.approx(10.0)
+
+
+@pytest.mark.slow
+def test_campaign_example_runs(tmp_path, monkeypatch):
+    """The campaigns page's example, executed; its table is the first conditions' table."""
+    page = (REPO / "docs" / "concepts" / "campaigns.md").read_text()
+    code = page.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(code, "campaigns.md", "exec"), namespace)
+    table = namespace["table"]
+    assert len(table) == 20 * 5
+    assert (tmp_path / "results" / "paper_claim" / "rows.jsonl").is_file()
+    assert (tmp_path / "results" / "paper_claim" / "results.parquet").is_file()
+    rates = namespace["result"].success_rates().set_index("controller")["rate"]
+    # The page's table of the full campaign: the sampled-control stabilizer never fails,
+    # Slotine-Li always touches.
+    assert rates["fine_motion_sampled_sliding"] == 1.0
+    assert rates["slotine_li"] == 0.0

@@ -194,6 +194,22 @@ def test_perturbed_mass_only_keeps_centres_of_mass_and_rotational_inertia(paper)
     assert lighter_inertia.inertias[2].mass == pytest.approx(7.0)
 
 
+def test_perturbed_per_link_scales_each_body_and_its_payload(paper, tmp_path):
+    carrying = paper.with_payload(0.5, com=[0.1, 0.0, 0.0], name="camera")
+    wrong = carrying.perturbed(mass_scale=0.9, inertia_scale=0.9, link_scales=[1.2, 0.7])
+    theta, truth = wrong.parameters, carrying.parameters
+    np.testing.assert_allclose(theta[:10], 0.9 * 1.2 * truth[:10], rtol=1e-12)
+    np.testing.assert_allclose(theta[10:20], 0.9 * 0.7 * truth[10:20], rtol=1e-12)
+    assert wrong.payloads[0].inertia.mass == pytest.approx(0.5 * 0.9 * 0.7)
+    # The payload record and the merged body agree: the URDF round trip keeps theta.
+    again = fm.Robot.from_urdf(wrong.to_urdf(tmp_path / "wrong.urdf"), "tool")
+    np.testing.assert_allclose(again.parameters, theta, atol=1e-12)
+    with pytest.raises(fm.ConfigError, match="link_scales"):
+        paper.perturbed(link_scales=[1.0, 1.0, 1.0])
+    with pytest.raises(fm.ConfigError, match=r"link_scales must all be > 0, got \[1.0, -0.5\]"):
+        paper.perturbed(link_scales=[1.0, -0.5])
+
+
 def test_perturbed_noise_is_reproducible_and_physical(ur5):
     a = ur5.perturbed(relative_noise=0.2, rng=np.random.default_rng(1))
     b = ur5.perturbed(relative_noise=0.2, rng=np.random.default_rng(1))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 import finemotion as fm
@@ -82,6 +83,18 @@ def test_defaults_are_filled_in():
         (
             variant(robot={"example": "ur5"}),
             r"exactly one of 'example', 'urdf' or 'paper_arm = true'",
+        ),
+        (
+            variant(top={"control_period": "often"}),
+            r"'control_period' must be a number > 0 \[s\], or \"continuous\", got 'often'",
+        ),
+        (
+            variant(start={"off": "far"}),
+            r"\[start\] key 'off' must be a number, got 'far'",
+        ),
+        (
+            variant(truth={"link_scales": [1.0, 0.0]}),
+            r"\[truth\] key 'link_scales' must be a list of numbers > 0",
         ),
         (
             variant(top={"plant": "bullet"}),
@@ -192,3 +205,20 @@ def test_plant_key_switches_a_scenario_to_mujoco_with_the_object_as_a_body(tmp_p
     report = (tmp_path / "mujoco" / "report.md").read_text()
     assert "max contact force [N]" in report
     assert "Plant: mujoco." in report
+
+
+def test_start_moves_along_and_off_the_growth_surface():
+    from finemotion.scenario import build
+
+    base = build(parse_scenario(MINIMAL))
+    moved = build(parse_scenario(variant(start={"along": -0.05, "off": 2e-4})))
+    robot, constraint = base.robot, base.constraint
+    x0, x1 = robot.tool_position(base.q0), robot.tool_position(moved.q0)
+    # The slide runs along +Z on the plane x = 1.2: 5 cm behind, 0.2 mm further from the mirror.
+    np.testing.assert_allclose(x1 - x0, [-2e-4, 0.0, -0.05], atol=1e-9)
+    assert constraint.phi(moved.q0)[0] == pytest.approx(2e-4, abs=1e-12)
+    assert constraint.phi(base.q0)[0] == pytest.approx(0.0, abs=1e-12)
+    assert (
+        parse_scenario(variant(top={"control_period": "continuous"})).section("")["control_period"]
+        is None
+    )
