@@ -1,8 +1,14 @@
-"""Shared fixtures: the bundled paper arm and two example-robot-data arms, a seeded rng."""
+"""Shared fixtures: the bundled paper arm and two example-robot-data arms, a seeded rng.
+
+After the whole session, no process started by the tests may be left running and none may
+be listening on a socket (multiprocessing's resource tracker, which exits with this
+interpreter, aside).
+"""
 
 from __future__ import annotations
 
 import numpy as np
+import psutil
 import pytest
 from helpers import ROBOT_NAMES, load
 
@@ -55,3 +61,29 @@ def quick_reproduction(tmp_path_factory):
         timeout=300,
     )
     return out, json.loads(done.stdout)
+
+
+def _leftovers() -> list[psutil.Process]:
+    alive = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if "resource_tracker" not in " ".join(p.cmdline()):
+                alive.append(p)
+        except psutil.NoSuchProcess:
+            continue
+    return alive
+
+
+@pytest.fixture(scope="session", autouse=True)
+def nothing_left_running():
+    """Fail the session if a test leaves a process behind or a port open."""
+    yield
+    _, alive = psutil.wait_procs(_leftovers(), timeout=10)
+    assert alive == [], f"processes left running after the tests: {alive}"
+    ours = {psutil.Process().pid}
+    listening = [
+        c.laddr
+        for c in psutil.net_connections(kind="inet")
+        if c.status == psutil.CONN_LISTEN and c.pid in ours
+    ]
+    assert listening == [], f"sockets left listening after the tests: {listening}"

@@ -217,6 +217,20 @@ def test_same_table_through_every_executor_with_loopback_only(tmp_path):
     assert scratch_dirs() <= scratch_before  # the Dask scratch space is removed
 
 
+@pytest.mark.slow
+def test_the_local_pool_opens_no_port_and_leaves_no_worker(tmp_path):
+    campaign = load_campaign(small(tmp_path, samples=2))
+    before = {p.pid for p in our_processes()}
+    with _executor("local", 2) as pool:
+        result = run_campaign(campaign, executor=pool, progress=False)
+        workers = {p.pid for p in our_processes()} - before
+        assert len(workers) == 2
+        assert listening(workers | {os.getpid()}) == []
+    assert len(result.rows) == 4
+    _, alive = psutil.wait_procs([psutil.Process(p) for p in workers if psutil.pid_exists(p)], 10)
+    assert alive == []
+
+
 def test_a_failing_or_diverging_condition_is_a_row(tmp_path):
     extra = (
         '"gains.Kd" = { choice = [[50.0, 10.0], [50.0, 10.0, 3.0]] }\n'
