@@ -50,6 +50,7 @@ nav:
   - Reproducing the paper:
       - Choices and findings: reproduction.md
       - The report of a run: report/report.md
-      - "The paper's claim at scale: sampled control": campaigns/paper_claim/report.md
+      - "The paper's claim at scale, sampled": campaigns/paper_claim/report.md
+      - "The paper's claim at scale, continuous": campaigns/paper_claim_continuous/report.md
   - Bring your own URDF arm: own_arm.md
   - API reference: api.md

@@ -776,24 +776,23 @@ def _figures(result: CampaignResult, out: Path) -> list[str]:
     from finemotion import plot
 
     written = []
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    plot.plot_success_rates(result, ax=ax)
-    fig.tight_layout()
-    fig.savefig(out / "success_rates.png", dpi=110)
-    plt.close(fig)
-    written.append("success_rates.png")
+
+    def save(fig: Any, name: str, dpi: int = 110) -> None:
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=dpi)
+        plt.close(fig)
+        written.append(name)
+
+    for name, draw in (
+        ("success_rates.png", plot.plot_success_rates),
+        ("band_error.png", plot.plot_band_error_histogram),
+    ):
+        fig, ax = plt.subplots(figsize=(7, 3.6))
+        draw(result, ax=ax)
+        save(fig, name)
     parameters = _numeric_parameters(result)
     if parameters:
-        fig = plot.plot_outcomes(result, parameters)
-        fig.savefig(out / "outcomes.png", dpi=80)
-        plt.close(fig)
-        written.append("outcomes.png")
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    plot.plot_band_error_histogram(result, ax=ax)
-    fig.tight_layout()
-    fig.savefig(out / "band_error.png", dpi=110)
-    plt.close(fig)
-    written.append("band_error.png")
+        save(plot.plot_outcomes(result, parameters), "outcomes.png", dpi=80)
     return written
 
 

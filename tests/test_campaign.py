@@ -135,6 +135,16 @@ def test_shipped_campaign_is_the_papers_claim():
     assert scales.max() <= 1.3
 
 
+def test_continuous_campaign_draws_the_same_conditions_without_a_period():
+    sampled, continuous = load_campaign("paper_claim"), load_campaign("paper_claim_continuous")
+    assert continuous.scenario["control_period"] == "continuous"
+    assert set(continuous.controllers) == {"fine_motion_sliding", "fine_motion_baumgarte"}
+    for i in (0, 1, 517, 999):
+        drawn = sampled.condition(i)
+        drawn.pop("control_period")
+        assert continuous.condition(i) == drawn
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
