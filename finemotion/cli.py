@@ -210,6 +210,15 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plant_option(parser: argparse.ArgumentParser, more: str = "") -> None:
+    parser.add_argument(
+        "--plant",
+        choices=PLANT_NAMES,
+        default="pinocchio",
+        help=f"the true arm's physics: Pinocchio (default) or MuJoCo{more}",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``finemotion`` command."""
     parser = argparse.ArgumentParser(
@@ -236,12 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--quick", action="store_true", help="a short sensitivity grid")
     repro.add_argument("--json", action="store_true", help="also print the summary as JSON")
     repro.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    repro.add_argument(
-        "--plant",
-        choices=PLANT_NAMES,
-        default="pinocchio",
-        help="the true arm's physics: Pinocchio (default) or MuJoCo with the mirror as a body",
-    )
+    _plant_option(repro, "; on MuJoCo the mirror is a body the tool hits")
     repro.set_defaults(run=_reproduce)
 
     run = sub.add_parser("run", help="run a scenario file (or a shipped scenario's name)")
@@ -270,12 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--torque-noise", type=float, default=None, help="torque noise [N m]")
     ident.add_argument("--seed", type=int, default=0)
     ident.add_argument("--physically-consistent", action="store_true")
-    ident.add_argument(
-        "--plant",
-        choices=PLANT_NAMES,
-        default="pinocchio",
-        help="the physics of the true arm: Pinocchio (default) or MuJoCo",
-    )
+    _plant_option(ident)
     ident.set_defaults(run=_identify)
 
     camp = sub.add_parser(
