@@ -28,7 +28,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -160,7 +160,7 @@ class Campaign:
         """The same campaign with another number of conditions (the first ones are equal)."""
         if not (isinstance(samples, int) and samples >= 1):
             raise ConfigError(f"samples must be an integer >= 1, got {samples!r}", name="samples")
-        return _replace(self, samples=samples)
+        return replace(self, samples=samples)
 
     def condition(self, index: int) -> dict[str, Any]:
         """The drawn values of condition ``index``, dotted key -> value."""
@@ -183,12 +183,6 @@ class Campaign:
             for index in range(self.samples)
             for name, spec in self.controllers.items()
         ]
-
-
-def _replace(campaign: Campaign, **changes: Any) -> Campaign:
-    import dataclasses
-
-    return dataclasses.replace(campaign, **changes)
 
 
 def _fail(where: str, message: str, key: str, value: Any = None) -> ConfigError:
