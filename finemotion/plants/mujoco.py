@@ -496,8 +496,9 @@ class MujocoPlant(Plant):
         self._set(q, v)
         d.time = t
         if self._obstacle is not None:
-            # The contact force of the logged sample, at the step's start: after mj_step the
-            # data holds the last RK4 stage's contacts, not these.
+            # The contact force of the logged sample, at the step's start: after an RK4
+            # mj_step the data holds a later stage's contacts (measured: neither the start
+            # state's nor the end state's).
             self._applied(t, tau)
             mujoco.mj_forward(m, d)
             self._record_contact()
