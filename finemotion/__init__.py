@@ -10,6 +10,7 @@ network.
 
 from importlib.metadata import PackageNotFoundError, version
 
+from finemotion import studies
 from finemotion.constraint import DEFAULT_MAX_CONDITION, Constraint, ConstraintState
 from finemotion.controllers import (
     Command,
@@ -23,12 +24,14 @@ from finemotion.controllers import (
 )
 from finemotion.dynamics import (
     BaseParameters,
+    constrained_multiplier,
     joint_torque_regressor,
     model_parameters,
     slotine_li_regressor,
 )
 from finemotion.errors import (
     ConfigError,
+    ExecutorError,
     FinemotionError,
     FinemotionWarning,
     FloatingBaseError,
@@ -36,6 +39,9 @@ from finemotion.errors import (
     IKError,
     IndefiniteModelError,
     InvalidArrayError,
+    JournalMismatchError,
+    MetricNotMeasuredError,
+    MissingDependencyError,
     ModelLoadError,
     NumericalDerivativeWarning,
     ProjectionError,
@@ -47,10 +53,11 @@ from finemotion.errors import (
     URDFParseError,
 )
 from finemotion.identification import ExcitationData, Identification, identify, record_excitation
-from finemotion.plants import ConstrainedPlant, FreePlant, MujocoPlant, Plant, Push
-from finemotion.results import STATUSES, SimulationResult
+from finemotion.kinematics import ToolKinematics, solve_newton
+from finemotion.plants import ConstrainedPlant, FreePlant, MujocoPlant, Plant, PlantStep, Push
+from finemotion.results import STATUSES, Outcome, SimulationResult
 from finemotion.robot import Payload, Robot, paper_arm
-from finemotion.simulation import INTEGRATORS, simulate
+from finemotion.simulation import INTEGRATORS, MAX_STEPS, simulate
 from finemotion.stabilizers import (
     BaumgarteStabilizer,
     NoStabilizer,
@@ -66,6 +73,7 @@ from finemotion.surfaces import (
     PlaneSurface,
     SphereSurface,
     Surface,
+    WaveSurface,
 )
 from finemotion.trajectory import (
     CartesianPath,
@@ -89,6 +97,7 @@ from finemotion.trajectory import (
     projected_path,
     raster_on_plane,
     slide_on_plane,
+    slide_on_wave,
 )
 
 try:
@@ -99,6 +108,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 __all__ = [
     "DEFAULT_MAX_CONDITION",
     "INTEGRATORS",
+    "MAX_STEPS",
     "STATUSES",
     "BaseParameters",
     "BaumgarteStabilizer",
@@ -113,6 +123,7 @@ __all__ = [
     "CurvePath",
     "CylinderSurface",
     "ExcitationData",
+    "ExecutorError",
     "FineMotionConfig",
     "FineMotionController",
     "FinemotionError",
@@ -130,15 +141,20 @@ __all__ = [
     "JointSample",
     "JointSamples",
     "JointTrajectory",
+    "JournalMismatchError",
+    "MetricNotMeasuredError",
+    "MissingDependencyError",
     "ModelLoadError",
     "MujocoPlant",
     "NoStabilizer",
     "NumericalDerivativeWarning",
+    "Outcome",
     "PIDStabilizer",
     "PathSample",
     "Payload",
     "PlaneSurface",
     "Plant",
+    "PlantStep",
     "ProjectionError",
     "Push",
     "RampedSpeed",
@@ -159,11 +175,14 @@ __all__ = [
     "Surface",
     "SurfaceSingularityError",
     "TimeLaw",
+    "ToolKinematics",
     "URDFNotFoundError",
     "URDFParseError",
     "UnknownRobotError",
+    "WaveSurface",
     "__version__",
     "arc_on_sphere",
+    "constrained_multiplier",
     "excitation_family",
     "gains_from_poles",
     "helix_on_cylinder",
@@ -178,5 +197,8 @@ __all__ = [
     "record_excitation",
     "simulate",
     "slide_on_plane",
+    "slide_on_wave",
     "slotine_li_regressor",
+    "solve_newton",
+    "studies",
 ]

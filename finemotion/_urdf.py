@@ -86,7 +86,7 @@ def write_urdf(robot: Robot, path: Path, *, geometry: bool = True) -> Path:
     for name, position in robot.locked_joints.items():
         _lock(joints[name], position)
 
-    model, _ = robot._pin
+    model = robot.model
     by_joint: dict[int, np.ndarray] = {}
     for payload in robot.payloads:
         frame = model.frames[model.getFrameId(payload.frame)]

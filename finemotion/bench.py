@@ -21,7 +21,12 @@ from finemotion.robot import Robot, paper_arm
 __all__ = ["BENCH_ROBOTS", "load_bench_robot", "run_benchmarks", "time_call", "time_pair"]
 
 BENCH_ROBOTS = ("paper_arm", "ur5", "panda")
-STEP_ROBOTS = ("paper_arm", "ur5", "panda")
+STEP_STUDIES = {
+    "paper_arm": "paper_mirror",
+    "ur5": "ur5_dome_camera",
+    "panda": "panda_pillar_nozzle",
+}
+"""The shipped scenario whose fine-motion task each robot's step benchmark runs."""
 
 
 def load_bench_robot(name: str) -> Robot:
@@ -112,12 +117,14 @@ def _robot_benchmarks(robot: Robot, rng: np.random.Generator, min_time: float) -
 
 def _floor_control(controller: Any, q: FloatArray, v: FloatArray) -> Callable[[], None]:
     """Only the Pinocchio calls one fine-motion control step makes, on the same inputs."""
-    model = controller.model.model
+    belief = controller.model
+    model = belief.model
     data = model.createData()
-    frame = controller.model._tool_frame_id
+    frame = belief.tool_kinematics().frame_id
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     regressor = pin.computeJointTorqueRegressor
-    rows = list(controller.model.parameters[: controller._n10].reshape(-1, 10))
+    rigid_body = belief.num_parameters - belief.nv
+    rows = list(belief.parameters[:rigid_body].reshape(-1, 10))
     inertias = model.inertias
     from_parameters = pin.Inertia.FromDynamicParameters
     v1, v2, a = v * 0.5, v * 0.25, v * 0.1
@@ -142,37 +149,31 @@ def _floor_control(controller: Any, q: FloatArray, v: FloatArray) -> Callable[[]
 
 
 def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
-    """µs per control step and per plant step, their Pinocchio floors, and a real-time factor."""
-    from finemotion._scenarios import task_for
-    from finemotion.controllers import FineMotionController
-    from finemotion.plants import FreePlant
-    from finemotion.simulation import _Stepper, simulate
-    from finemotion.stabilizers import SlidingModeStabilizer
+    """µs per control step and per plant step, their Pinocchio floors, and a real-time factor.
 
-    task = task_for(name)
-    belief = task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
-    kd = [50.0, 10.0] if name == "paper_arm" else 10.0
-    controller = FineMotionController(
-        belief,
-        task.constraint,
-        task.trajectory,
-        Kd=kd,
-        Gamma=5.0 if name == "paper_arm" else 0.5,
-        alpha=10.0,
-        lambda_d=10.0,
-        stabilizer=SlidingModeStabilizer(10.0, 50.0, 10.0, 0.01),
+    The task is the robot's shipped scenario (:data:`STEP_STUDIES`), built by the study
+    factory, with the paper's sliding-mode stabilizer, sampled at 1 kHz for 3 s.
+    """
+    from finemotion.simulation import simulate
+    from finemotion.studies import build_controller, build_plant, build_setup, load_study
+
+    study = load_study(STEP_STUDIES[name]).with_changes(
+        {"stabilizer.kind": "sliding_mode", "duration": 3.0, "dt": 1e-3, "control_period": 1e-3}
     )
-    plant = FreePlant(task.robot)
+    scenario = study.scenario
+    setup = build_setup(scenario)
+    controller = build_controller("fine_motion", scenario, setup)
+    plant = build_plant(scenario, setup)
     t = 1.0
     controller.prepare([t])
-    s = task.trajectory.evaluate(t)
+    s = setup.trajectory.evaluate(t)
     q, v = s.q, s.v + 0.01
     z = controller.init()
-    stepper = _Stepper(plant, controller, task.robot.nq == task.robot.nv, 1e3)
     tau = controller.step(t, q, v, z)[0].tau
-    model = task.robot.model
+    true_arm = plant.robot
+    model = true_arm.model
     data = model.createData()
-    damping = task.robot.damping
+    damping = true_arm.damping
 
     def bare_plant() -> None:
         for _ in range(4):
@@ -181,14 +182,13 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
     control = time_pair(
         lambda: controller.step(t, q, v, z), _floor_control(controller, q, v), min_time=min_time
     )
-    plant_step = time_pair(lambda: stepper.hold(t, q, v, tau, 1e-3), bare_plant, min_time=min_time)
+    plant_step = time_pair(lambda: plant.advance(t, q, v, tau, 1e-3), bare_plant, min_time=min_time)
     step_us = control["us"] + plant_step["us"]
     floor_us = control["pinocchio_us"] + plant_step["pinocchio_us"]
     best = float("inf")
-    q0 = task.constraint.project(task.trajectory.evaluate(0.0).q)
     for _ in range(2):
         start = time.perf_counter()
-        simulate(plant, controller, duration=3.0, dt=1e-3, q0=q0, control_period=1e-3)
+        simulate(plant, controller, duration=3.0, dt=1e-3, q0=setup.q0, control_period=1e-3)
         best = min(best, time.perf_counter() - start)
     return {
         "control_step": control,
@@ -211,7 +211,7 @@ def run_benchmarks(
 
     Each entry holds ``us`` (finemotion's call), ``pinocchio_us`` (the bare Pinocchio
     calls it needs: one ``computeJointTorqueRegressor`` for ``regressor``, three for
-    ``slotine_li_regressor`` — DESIGN §3's polarization — and one ``crba`` for
+    ``slotine_li_regressor`` (the polarization of the Theory page) and one ``crba`` for
     ``mass_matrix``) and their ``ratio``. ``slotine_li_regressor`` is the checked
     ``Robot`` method; ``slotine_li_regressor_kernel`` is
     :func:`finemotion.slotine_li_regressor` on a model and data, without argument
@@ -227,7 +227,7 @@ def run_benchmarks(
     }
     for name in robots:
         entry = _robot_benchmarks(load_bench_robot(name), rng, min_time)
-        if name in STEP_ROBOTS and steps:
+        if name in STEP_STUDIES and steps:
             entry.update(_step_benchmarks(name, min_time))
         results["robots"][name] = entry
     return results
@@ -257,7 +257,7 @@ def format_table(results: dict[str, Any]) -> str:
     lines.extend(steps)
     lines.append(
         "pinocchio [us]: the bare calls each needs (regressor: 1 computeJointTorqueRegressor; "
-        "slotine_li_regressor: the 3 of DESIGN §3; mass_matrix: 1 crba). "
+        "slotine_li_regressor: the 3 of the plain polarization; mass_matrix: 1 crba). "
         "_kernel: finemotion.slotine_li_regressor(model, data, ...) without argument checks. "
         "control_step: FineMotionController.step (sliding mode, adaptation, multiplier from "
         "theta_hat); plant_step: one RK4 step of FreePlant (4 ABA calls)."
@@ -275,13 +275,13 @@ def campaign_throughput(
     """Conditions per minute of a shipped campaign, per executor and number of workers.
 
     Each executor is started and the ``samples`` conditions are run twice: the first pass
-    warms the workers up (they import finemotion and plan each task variant once, the
+    warms the workers up (they import finemotion and plan each scenario once, the
     steady state of a long campaign), the second is timed. A condition is one run of each
     of the campaign's controllers.
     """
-    from finemotion.campaign import _executor, load_campaign, run_campaign
+    from finemotion.studies import load_study, open_executor, run_study
 
-    base = load_campaign(campaign)
+    base = load_study(campaign)
     timed = base.with_samples(samples)
     out: dict[str, Any] = {
         "campaign": campaign,
@@ -291,12 +291,12 @@ def campaign_throughput(
     }
     for name in executors:
         for count in workers:
-            with _executor(name, count) as pool:
+            with open_executor(name, count) as pool:
                 started = time.perf_counter()
-                run_campaign(timed, executor=pool, progress=False)
+                run_study(timed, executor=pool, progress=False)
                 warm_up = time.perf_counter() - started
                 started = time.perf_counter()
-                run_campaign(timed, executor=pool, progress=False)
+                run_study(timed, executor=pool, progress=False)
                 elapsed = time.perf_counter() - started
             out["rates"][f"{name}/{count}"] = {
                 "conditions_per_minute": 60.0 * samples / elapsed,

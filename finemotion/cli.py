@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
+import logging
 import os
 import sys
 from collections.abc import Sequence
 
+from finemotion._strict_json import dumps
 from finemotion.errors import FinemotionError
 from finemotion.plants import PLANT_NAMES
 from finemotion.robot import Robot, paper_arm
@@ -43,7 +44,7 @@ def _info(args: argparse.Namespace) -> int:
         "locked_joints": robot.locked_joints,
     }
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out, indent=2))
         return 0
     print(f"robot          {robot.name}  ({robot.urdf_path})")
     print(f"dof            nq = {robot.nq}, nv = {robot.nv}")
@@ -80,87 +81,115 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.campaign:
         rates = campaign_throughput(samples=args.samples)
-        print(json.dumps(rates, indent=2) if args.json else format_campaign_table(rates))
+        print(dumps(rates, indent=2) if args.json else format_campaign_table(rates))
         return 0
     robots = tuple(args.robots) if args.robots else BENCH_ROBOTS
     results = run_benchmarks(robots, min_time=args.min_time)
-    print(json.dumps(results, indent=2) if args.json else format_table(results))
+    print(dumps(results, indent=2) if args.json else format_table(results))
     return 0
 
 
-def _print_runs(runs: dict[str, dict[str, object]], width: int) -> None:
-    for name, run in runs.items():
-        contact = run["first_contact_s"]
-        shown = "none" if contact is None else f"{contact:.3f} s"
-        phi = float(run["max_abs_phi_m"])  # type: ignore[arg-type]
-        print(
-            f"  {name:<{width}} contact {shown:>9}  max |phi| {1e3 * phi:8.3f} mm  {run['status']}"
+def _print_rows(rows: list[dict[str, object]], width: int) -> None:
+    for r in rows:
+        label = f"{r['variant']}/{r['controller']}" if r["variant"] else str(r["controller"])
+        contact = r["first_contact_s"]
+        shown = (
+            "not measured"
+            if r["contact"] is None
+            else ("none" if contact is None else f"{float(contact):.3f} s")  # type: ignore[arg-type]
         )
+        band = r["band_error_m"]
+        band_text = "-" if band is None else f"{1e3 * float(band):8.3f} mm"  # type: ignore[arg-type]
+        verdict = "success" if r["success"] else f"fail ({r['reason']})"
+        print(f"  {label:<{width}} contact {shown:>9}  band error {band_text:>11}  {verdict}")
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from finemotion.reproduce import reproduce
+    from finemotion.studies import reproduce
+    from finemotion.studies.paper import MAIN_VARIANTS
 
     summary = reproduce(
         args.out,
         quick=args.quick,
         progress=not args.json,
         workers=args.workers,
+        executor=args.executor,
         plant=args.plant,
     )
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(dumps(summary, indent=2))
         return 0
     print(f"wrote {args.out}/summary.json, {args.out}/report.md and figures")
-    _print_runs(summary["runs"], 34)
+    _print_rows([r for r in summary["runs"] if r["variant"] in MAIN_VARIANTS], 44)
     for claim in summary["claims"]:
         print(f"  [{claim['verdict']}] {claim['claim']}")
     return 0
 
 
 def _run(args: argparse.Namespace) -> int:
-    from finemotion.scenario import list_scenarios, load_scenario, run_scenario
+    from finemotion.studies import load_study, output_folder, run_study, write_run_outputs
 
-    path = args.scenario
-    shipped = list_scenarios()
-    scenario = load_scenario(shipped.get(path, path))
-    summary = run_scenario(scenario, args.out)
+    study = load_study(args.scenario)
+    if study.drawn:
+        raise FinemotionError(
+            f"{args.scenario} draws its conditions ([vary]): run it with `finemotion campaign`"
+        )
+    folder = output_folder(args.out)
+    outputs = study.scenario.values["outputs"]
+    result = run_study(
+        study,
+        executor=args.executor,
+        max_workers=args.workers,
+        progress=not args.quiet,
+        keep_results=outputs["figures"] or outputs["animation"],
+    )
+    write_run_outputs(result, folder, figures=outputs["figures"], animation=outputs["animation"])
     print(f"wrote {args.out}/summary.json, {args.out}/report.md")
-    _print_runs(summary["runs"], 18)
+    _print_rows(result.rows, 30)
     return 0
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from finemotion.campaign import load_campaign, run_campaign
+    from finemotion.studies import (
+        load_study,
+        output_folder,
+        run_study,
+        write_campaign_outputs,
+    )
 
-    campaign = load_campaign(args.campaign)
+    campaign = load_study(args.campaign)
     if args.samples is not None:
         campaign = campaign.with_samples(args.samples)
     out = args.out if args.out is not None else os.path.join("results", campaign.name)
-    result = run_campaign(
+    folder = output_folder(out)
+    result = run_study(
         campaign,
         executor=args.executor,
         max_workers=args.workers,
         progress=not args.quiet,
-        out=out,
+        out=folder,
+        restart=args.restart,
     )
-    written = result.save(out, format=args.format, figures=not args.no_figures)
+    written = write_campaign_outputs(
+        result, folder, format=args.format, figures=not args.no_figures
+    )
     print(f"wrote {', '.join(str(p) for p in written)}")
-    for r in result.success_rates().to_dict("records"):
+    for r in result.rates():
         print(
             f"  {r['controller']:<30} success {r['successes']:>5}/{r['runs']:<5} "
             f"{r['rate']:.3f} [{r['wilson_low']:.3f}, {r['wilson_high']:.3f}]  "
-            f"contacts {r['contacts']}  diverged {r['diverged']}  errors {r['errors']}"
+            f"contacts {r['contacts']}  not completed {r['not_completed']} "
+            f"(diverged {r['diverged']}, errors {r['errors']})"
         )
     return 0
 
 
 def _scenarios(args: argparse.Namespace) -> int:
-    from finemotion.scenario import list_scenarios, load_scenario
+    from finemotion.studies import list_studies, load_study
 
-    for name, path in list_scenarios().items():
-        description = load_scenario(path).section("")["description"]
-        print(f"{name:<22} {description}")
+    for kind in ("scenario", "campaign"):
+        for name, path in list_studies(kind).items():
+            print(f"{name:<24} {kind:<9} {load_study(path).description}")
     return 0
 
 
@@ -206,8 +235,31 @@ def _identify(args: argparse.Namespace) -> int:
             prior, prior.parameters, held_out
         ).tolist(),
     }
-    print(json.dumps(out, indent=2))
+    print(dumps(out, indent=2))
     return 0
+
+
+def _workers(text: str) -> int:
+    """``--workers``: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
+
+
+def _executor_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--executor",
+        default="local",
+        help="local (default: processes on this machine), serial (this process), dask (a "
+        "LocalCluster on 127.0.0.1), or a Dask scheduler address tcp://host:port",
+    )
+    parser.add_argument(
+        "--workers", type=_workers, default=None, help="processes (default: all cores)"
+    )
 
 
 def _plant_option(parser: argparse.ArgumentParser, more: str = "") -> None:
@@ -244,16 +296,20 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--out", default="results", help="output directory (default ./results)")
     repro.add_argument("--quick", action="store_true", help="a short sensitivity grid")
     repro.add_argument("--json", action="store_true", help="also print the summary as JSON")
-    repro.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    _executor_options(repro)
     _plant_option(repro, "; on MuJoCo the mirror is a body the tool hits")
     repro.set_defaults(run=_reproduce)
 
     run = sub.add_parser("run", help="run a scenario file (or a shipped scenario's name)")
     run.add_argument("scenario", help="a .toml file, or a name from `finemotion scenarios`")
     run.add_argument("--out", default="results", help="output directory (default ./results)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    _executor_options(run)
     run.set_defaults(run=_run)
 
-    scenarios = sub.add_parser("scenarios", help="list the scenarios shipped with finemotion")
+    scenarios = sub.add_parser(
+        "scenarios", help="list the scenario and campaign files shipped with finemotion"
+    )
     scenarios.set_defaults(run=_scenarios)
 
     ident = sub.add_parser(
@@ -282,14 +338,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     camp.add_argument("campaign", help="a campaign .toml file, or a shipped campaign's name")
     camp.add_argument("--samples", type=int, default=None, help="conditions (default: the file's)")
-    camp.add_argument(
-        "--executor",
-        default="local",
-        help="local (default: processes on this machine), dask (a LocalCluster on 127.0.0.1), "
-        "or a Dask scheduler address tcp://host:port or tls://host:port",
-    )
-    camp.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    _executor_options(camp)
     camp.add_argument("--out", default=None, help="output directory (default ./results/NAME)")
+    camp.add_argument(
+        "--restart",
+        action="store_true",
+        help="discard the rows journaled in the output directory instead of resuming",
+    )
     camp.add_argument("--format", choices=("parquet", "csv"), default="parquet")
     camp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     camp.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -312,6 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``finemotion`` console script."""
     args = build_parser().parse_args(argv)
+    _say_skipped_outputs()
     try:
         return int(args.run(args))
     except FinemotionError as e:
@@ -321,6 +377,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader (e.g. `| head`) closed the pipe: stop quietly, like other Unix tools.
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - replaces the closed stream
         return 0
+
+
+def _say_skipped_outputs() -> None:
+    """Print the library's notes (an output skipped for want of an extra) as one line each."""
+    logger = logging.getLogger("finemotion")
+    if not any(getattr(h, "_finemotion_cli", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("finemotion: note: %(message)s"))
+        handler._finemotion_cli = True  # type: ignore[attr-defined]
+        logger.addHandler(handler)
+        logger.setLevel(logging.WARNING)
 
 
 if __name__ == "__main__":  # pragma: no cover

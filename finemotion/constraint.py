@@ -1,6 +1,6 @@
 """The holonomic constraint ``phi(q) = Theta(p(q)) - delta`` and the joint-space decomposition.
 
-Paper §2–3, DESIGN §2 and §4. The growth surface is ``Theta(x) = delta`` at clearance
+Paper §2–3. The growth surface is ``Theta(x) = delta`` at clearance
 ``delta`` in front of the object (``Theta = 0``). With ``J_phi = [J1 J2]`` split into the
 ``n - m`` position-controlled joints ``q1`` and the ``m`` joints ``q2``:
 
@@ -22,18 +22,16 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError, ProjectionError, SingularConstraintError
+from finemotion.kinematics import solve_newton
 from finemotion.robot import Robot
 from finemotion.surfaces.surface import Surface
 
 __all__ = ["DEFAULT_MAX_CONDITION", "Constraint", "ConstraintState"]
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 DEFAULT_MAX_CONDITION = 1e6
 """Largest ``|J_phi| |J2^{-1}|`` before the decomposition counts as singular."""
@@ -108,9 +106,7 @@ class Constraint:
         self._surface = surface
         self._delta = check.positive(clearance, "clearance", allow_zero=True)
         self._max_condition = check.positive(max_condition, "max_condition")
-        self._model = robot.model
-        self._data = self._model.createData()
-        self._frame = robot._tool_frame_id
+        self._kinematics = robot.tool_kinematics()
         self._m = surface.dim
         self._nv = robot.nv
         if self._m >= self._nv:
@@ -186,7 +182,8 @@ class Constraint:
                         name="partition",
                         value=item,
                     )
-                joint = self._model.joints[self._model.getJointId(item)]
+                model = self._kinematics.model
+                joint = model.joints[model.getJointId(item)]
                 if joint.nv != 1:
                     raise ConfigError(
                         f"partition joint '{item}' has {joint.nv} velocities; name its indices",
@@ -276,23 +273,17 @@ class Constraint:
     # ------------------------------------------------------------------ kinematics
 
     def _position(self, q: FloatArray) -> FloatArray:
-        pin.forwardKinematics(self._model, self._data, q)
-        return pin.updateFramePlacement(self._model, self._data, self._frame).translation
+        return self._kinematics.position(q)
 
     def _jacobian(self, q: FloatArray) -> FloatArray:
-        x = self._position(q)
-        J_p = pin.computeFrameJacobian(self._model, self._data, q, self._frame, _LWA)[:3]
+        x, J_p = self._kinematics.jacobian(q)
         return self._surface.evaluate(x)[1] @ J_p
 
     def _second_order(
         self, q: FloatArray, v: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """x, xdot, J_p, Jdot_p and the surface's value, gradient and ``Hess @ xdot`` at (q, v)."""
-        model, data = self._model, self._data
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        x = pin.updateFramePlacement(model, data, self._frame).translation
-        J_p = pin.getFrameJacobian(model, data, self._frame, _LWA)[:3]
-        dJ_p = pin.getFrameJacobianTimeVariation(model, data, self._frame, _LWA)[:3]
+        x, J_p, dJ_p = self._kinematics.second_order(q, v)
         xdot = J_p @ v
         theta, G, HX = self._surface.evaluate_rate(x, xdot)
         return x, xdot, J_p, dJ_p, theta, G, HX
@@ -374,22 +365,28 @@ class Constraint:
             condition_number=condition,
         )
 
-    def _jacobians_unchecked(
+    def evaluate_unchecked(
         self, q: FloatArray, v: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-        """The hot path of controllers: ``(phi, J_phi, Jdot_phi, condition number)``.
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The hot path of controllers and plants: ``(phi, J_phi, Jdot_phi)`` at ``(q, v)``.
 
-        No argument checks; the partition must be set. ``phi_dot = J_phi v`` and
-        ``gamma = Jdot_phi v``; ``Q`` and ``Qdot`` are never formed: a controller lifts
-        its reference velocity onto the tangent space directly (see
-        :meth:`FineMotionController.step`).
-
-        Raises:
-            SingularConstraintError: the condition number exceeds :attr:`max_condition`.
+        No argument checks, and no partition needed. ``phi_dot = J_phi v`` and
+        ``gamma = Jdot_phi v``; ``Q`` and ``Qdot`` are never formed (a controller lifts its
+        reference velocity onto the tangent space directly, see
+        :meth:`FineMotionController.step <finemotion.FineMotionController.step>`).
         """
         _, _, J_p, dJ_p, theta, G, HX = self._second_order(q, v)
-        J_phi = G @ J_p
-        Jdot_phi = HX @ J_p + G @ dJ_p
+        return theta - self._delta, G @ J_p, HX @ J_p + G @ dJ_p
+
+    def checked_condition(self, J_phi: FloatArray, q: FloatArray) -> float:
+        """``|J_phi| |J2^{-1}|`` for the set partition, from a ``J_phi`` already computed.
+
+        The hot-path counterpart of :meth:`condition_number` (no argument checks; the
+        partition must be set).
+
+        Raises:
+            SingularConstraintError: it exceeds :attr:`max_condition`.
+        """
         if self._m == 1:
             row = J_phi[0]
             J2 = float(row[self._q2_list[0]])
@@ -398,7 +395,7 @@ class Constraint:
             condition = _condition(J_phi, self._q2_list)
         if not condition <= self._max_condition:
             self._omega_from(J_phi, condition, q)  # raises
-        return theta - self._delta, J_phi, Jdot_phi, condition
+        return condition
 
     def _decompose(
         self,
@@ -513,28 +510,36 @@ class Constraint:
         Raises:
             ProjectionError: no convergence, or ``J_phi`` lost rank on the way.
         """
-        q_k = check.vector(q, self._robot.nq, "q").copy()
-        residual = math.inf
-        for _ in range(max_iterations):
-            phi = self._surface.evaluate(self._position(q_k))[0] - self._delta
-            residual = float(np.abs(phi).max())
-            if residual <= tolerance:
-                return q_k
-            J = self._jacobian(q_k)
-            JJt = J @ J.T
-            if np.linalg.cond(JJt) > 1e12:
-                raise ProjectionError(
-                    f"J_phi lost rank while projecting onto the growth surface (|phi| = "
-                    f"{residual:.3g} m) at q = {q_k.tolist()}",
-                    q=q_k,
-                    residual=residual,
-                )
-            q_k = pin.integrate(self._model, q_k, -J.T @ np.linalg.solve(JJt, phi))
+        q_start = check.vector(q, self._robot.nq, "q").copy()
+
+        def residual(q_k: FloatArray) -> tuple[FloatArray, FloatArray]:
+            x, J_p = self._kinematics.jacobian(q_k)
+            value, G, _ = self._surface.evaluate(x)
+            return self._delta - value, G @ J_p
+
+        solved = solve_newton(
+            residual,
+            q_start,
+            self._kinematics.integrate,
+            tolerance=tolerance,
+            max_iterations=max_iterations,
+        )
+        if solved.converged:
+            return solved.q
+        J = solved.jacobian
+        lost_rank = bool(J.size) and np.isfinite(J).all() and np.linalg.cond(J @ J.T) > 1e12
         raise ProjectionError(
-            f"no convergence onto the growth surface in {max_iterations} steps "
-            f"(|phi| = {residual:.3g} m > {tolerance:g} m) at q = {q_k.tolist()}",
-            q=q_k,
-            residual=residual,
+            (
+                f"J_phi lost rank while projecting onto the growth surface (|phi| = "
+                f"{solved.error:.3g} m) at q = {solved.q.tolist()}"
+            )
+            if lost_rank
+            else (
+                f"no convergence onto the growth surface in {max_iterations} steps "
+                f"(|phi| = {solved.error:.3g} m > {tolerance:g} m) at q = {solved.q.tolist()}"
+            ),
+            q=solved.q,
+            residual=solved.error,
         )
 
 

@@ -1,4 +1,4 @@
-"""Linear parametrization of the rigid-body dynamics (DESIGN §2–3, paper eqs. 15–16).
+"""Linear parametrization of the rigid-body dynamics (paper eqs. 15–16).
 
 The parameter vector ``theta`` (shape ``(p,)``, ``p = 10 * n_bodies + nv``) stacks, for
 each moving body in joint order, the ten dynamic parameters of
@@ -19,29 +19,31 @@ import pinocchio as pin
 import scipy.linalg
 
 from finemotion._validation import FloatArray
+from finemotion.errors import IndefiniteModelError
 
 __all__ = [
     "BaseParameters",
     "compute_base_parameters",
+    "constrained_multiplier",
     "joint_torque_regressor",
     "model_parameters",
     "parameter_names",
     "set_model_parameters",
     "slotine_li_regressor",
-    "slotine_li_rigid_body_times_four",
+    "slotine_li_rigid_body_regressor",
 ]
 
 _INERTIA_PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
 
 def model_parameters(model: pin.Model) -> FloatArray:
-    """Return ``theta`` of ``model`` (DESIGN §2), shape ``(10 * (njoints - 1) + nv,)``."""
+    """Return ``theta`` of ``model``, shape ``(10 * (njoints - 1) + nv,)``."""
     inertial = [model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)]
     return np.concatenate([*inertial, np.asarray(model.damping, dtype=float)])
 
 
 def set_model_parameters(model: pin.Model, theta: FloatArray) -> None:
-    """Write ``theta`` (DESIGN §2 layout) into ``model``'s inertias and damping, in place."""
+    """Write ``theta`` (the layout of :func:`model_parameters`) into ``model``, in place."""
     n10 = 10 * (model.njoints - 1)
     for j in range(1, model.njoints):
         model.inertias[j] = pin.Inertia.FromDynamicParameters(theta[10 * (j - 1) : 10 * j])
@@ -104,7 +106,7 @@ def slotine_li_regressor(
         Y_r = (5 Y(q, (v + v_r) / sqrt(5), a_r) - Y(q, v - v_r, a_r)) / 4   (+ diag(v_r))
 
     (weights 5/4 and -1/4 sum to one, which keeps ``M a_r + g``; the ``c(v)`` and
-    ``c(v_r)`` terms cancel and the cross term has weight one). This is DESIGN §3's
+    ``c(v_r)`` terms cancel and the cross term has weight one). This is the plain
     polarization with one ``computeJointTorqueRegressor`` call fewer; no finite
     difference is involved.
 
@@ -118,14 +120,14 @@ def slotine_li_regressor(
         ``Y_r``, shape (nv, p).
     """
     nv = model.nv
-    Y4 = slotine_li_rigid_body_times_four(model, data, q, v, v_r, a_r)
-    out = np.zeros((nv, Y4.shape[1] + nv))
-    np.multiply(Y4, 0.25, out=out[:, :-nv])
+    Y_rb = slotine_li_rigid_body_regressor(model, data, q, v, v_r, a_r)
+    out = np.zeros((nv, Y_rb.shape[1] + nv))
+    out[:, :-nv] = Y_rb
     out[:, -nv:].flat[:: nv + 1] = v_r
     return out
 
 
-def slotine_li_rigid_body_times_four(
+def slotine_li_rigid_body_regressor(
     model: pin.Model,
     data: pin.Data,
     q: FloatArray,
@@ -133,16 +135,51 @@ def slotine_li_rigid_body_times_four(
     v_r: FloatArray,
     a_r: FloatArray,
 ) -> FloatArray:
-    """Four times the rigid-body columns of ``Y_r``, the control loops' kernel.
+    """The rigid-body columns of ``Y_r``, shape (nv, 10 n_bodies): the control loops' kernel.
 
-    ``5 Y(q, (v + v_r)/sqrt 5, a_r) - Y(q, v - v_r, a_r)``; the factor 1/4 and the viscous
-    columns ``diag(v_r)`` are applied by the caller, on vectors, which is cheaper than on
-    the matrix.
+    ``(5 Y(q, (v + v_r)/sqrt 5, a_r) - Y(q, v - v_r, a_r)) / 4`` (see
+    :func:`slotine_li_regressor`); the viscous columns ``diag(v_r)`` are left to the caller,
+    which applies them to vectors (``theta_b * v_r``), cheaper than on the matrix.
     """
     Y = pin.computeJointTorqueRegressor(model, data, q, (v + v_r) * _INV_SQRT5, a_r)
-    Y *= 5.0
-    Y -= pin.computeJointTorqueRegressor(model, data, q, v - v_r, a_r)
+    Y *= 1.25
+    minus = pin.computeJointTorqueRegressor(model, data, q, v - v_r, a_r)
+    minus *= 0.25
+    Y -= minus
     return Y
+
+
+def constrained_multiplier(
+    model: pin.Model,
+    data: pin.Data,
+    q: FloatArray,
+    v: FloatArray,
+    tau: FloatArray,
+    J: FloatArray,
+    drift: FloatArray,
+) -> FloatArray:
+    """The multiplier of ``M qdd + n = tau + J^T lambda`` with ``J qdd = -drift`` (eqs. 4–5).
+
+    Pinocchio's constrained forward dynamics of ``model`` (deprecated in C++, so kept
+    behind this one function). ``model``'s damping is not included: pass it in ``tau``.
+    ``data.ddq`` holds the constrained acceleration afterwards.
+
+    Raises:
+        IndefiniteModelError: the model's mass matrix is not positive definite, so the
+            constrained dynamics have no solution.
+    """
+    pin.crba(model, data, q)
+    pin.nonLinearEffects(model, data, q, v)
+    pin.forwardDynamics(model, data, tau, J, drift, 0.0)
+    if not data.D.min() > 0.0:
+        raise IndefiniteModelError(
+            "the model's mass matrix is not positive definite (smallest LDL^T pivot "
+            f"{float(data.D.min()):.3g}): its parameters (a controller's estimate) are not a "
+            "physical arm",
+            q=q.copy(),
+            pivots=np.array(data.D),
+        )
+    return np.array(data.lambda_c)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -11,6 +11,7 @@ from collections.abc import Iterable, Sequence
 
 __all__ = [
     "ConfigError",
+    "ExecutorError",
     "FinemotionError",
     "FinemotionWarning",
     "FloatingBaseError",
@@ -18,6 +19,9 @@ __all__ = [
     "IKError",
     "IndefiniteModelError",
     "InvalidArrayError",
+    "JournalMismatchError",
+    "MetricNotMeasuredError",
+    "MissingDependencyError",
     "ModelLoadError",
     "NumericalDerivativeWarning",
     "ProjectionError",
@@ -265,3 +269,56 @@ class SimulationDivergedError(FinemotionError):
         super().__init__(message)
         self.time = time
         self.reason = reason
+
+
+class MetricNotMeasuredError(FinemotionError):
+    """A metric was asked of a run that did not measure it (e.g. contact without a surface).
+
+    Attributes:
+        metric: the metric's name.
+    """
+
+    def __init__(self, message: str, *, metric: str) -> None:
+        super().__init__(message)
+        self.metric = metric
+
+
+class JournalMismatchError(FinemotionError):
+    """A study's output folder holds rows of another question: they are not reused.
+
+    Attributes:
+        path: the journal file.
+        expected: the fingerprint of the study being run.
+        found: the fingerprint in the file (``None`` when it has none).
+    """
+
+    def __init__(self, message: str, *, path: object, expected: str, found: str | None) -> None:
+        super().__init__(message)
+        self.path = path
+        self.expected = expected
+        self.found = found
+
+
+class ExecutorError(FinemotionError):
+    """The executor lost runs (a worker died, the cluster went away, an address is
+    unreachable); the rows it did finish are kept.
+
+    Attributes:
+        lost: how many runs were lost.
+    """
+
+    def __init__(self, message: str, *, lost: int = 0) -> None:
+        super().__init__(message)
+        self.lost = lost
+
+
+class MissingDependencyError(FinemotionError, ImportError):
+    """An optional package or program is missing; the message says how to install it.
+
+    Attributes:
+        install: the command that installs it.
+    """
+
+    def __init__(self, message: str, *, install: str) -> None:
+        super().__init__(f"{message}: {install}")
+        self.install = install

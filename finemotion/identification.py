@@ -125,7 +125,13 @@ def record_excitation(
     for trajectory in runs:
         s0 = trajectory.evaluate(0.0)
         result = simulate(
-            engine, make(trajectory), duration=trajectory.duration, dt=dt, q0=s0.q, v0=s0.v
+            engine,
+            make(trajectory),
+            duration=trajectory.duration,
+            dt=dt,
+            q0=s0.q,
+            v0=s0.v,
+            task=None,  # an excitation run measures no surface
         )
         if not result.completed:
             raise ConfigError(
@@ -169,8 +175,9 @@ class Identification:
     """The result of :func:`identify`.
 
     Attributes:
-        parameters: a full ``theta`` (DESIGN §2 layout) with the identified base values;
-            the unidentifiable directions keep the prior's values.
+        parameters: a full ``theta`` (as :func:`~finemotion.model_parameters` lays it out)
+            with the identified base values; the unidentifiable directions keep the
+            prior's values.
         base: the base-parameter structure used.
         base_parameters: the identified base values, shape (r,).
         condition_number: of the (weighted) stacked base regressor.

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from finemotion.campaign import CampaignResult
+    from finemotion.studies import StudyResult
 
 __all__ = [
     "controller_colours",
@@ -215,40 +215,40 @@ def plot_lyapunov(results: Results, *, ax: Axes | None = None, **kwargs: Any) ->
 # ---------------------------------------------------------------------- campaigns
 
 
-def plot_success_rates(result: CampaignResult, *, ax: Axes | None = None) -> Axes:
+def plot_success_rates(result: StudyResult, *, ax: Axes | None = None) -> Axes:
     """Success rate per controller, with its 95 % Wilson interval as an error bar."""
     ax = _axes(ax)
-    rates = result.success_rates()
-    names = list(rates["controller"])
+    rates = result.rates()
+    names = [r["controller"] for r in rates]
     colours = controller_colours(names)
-    rate = rates["rate"].to_numpy()
+    rate = np.array([r["rate"] for r in rates], dtype=float)
     # Rounding can put the rate a hair outside its interval when it sits at an end.
-    below = np.maximum(rate - rates["wilson_low"].to_numpy(), 0.0)
-    above = np.maximum(rates["wilson_high"].to_numpy() - rate, 0.0)
+    below = np.maximum(rate - np.array([r["wilson_low"] for r in rates], dtype=float), 0.0)
+    above = np.maximum(np.array([r["wilson_high"] for r in rates], dtype=float) - rate, 0.0)
     ax.bar(names, rate, color=[colours[n] for n in names], yerr=[below, above], capsize=4)
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("success rate")
-    ax.set_title(f"{result.campaign.name}: {result.campaign.samples} conditions")
+    ax.set_title(f"{result.study.name}: {result.study.samples} conditions")
     ax.tick_params(axis="x", labelrotation=20)
     return ax
 
 
-def plot_outcomes(result: CampaignResult, parameters: list[str]) -> Figure:
+def plot_outcomes(result: StudyResult, parameters: list[str]) -> Figure:
     """Band error against each varied parameter, one panel each: where failures live.
 
-    Successes are dots, failures crosses, one colour per controller; the band's
-    half-width (the clearance) is the dashed line. The band error is drawn on a log axis
+    Successes are dots, failures crosses, one colour per controller; the verdict's band
+    (the clearance by default) is the dashed line. The band error is drawn on a log axis
     in mm.
     """
     import matplotlib.pyplot as plt
 
     table = result.table
-    names = list(result.campaign.controllers)
+    names = list(result.study.controllers)
     colours = controller_colours(names)
     columns = min(3, len(parameters))
     rows = -(-len(parameters) // columns)
     fig, axes = plt.subplots(rows, columns, figsize=(4.4 * columns, 3.2 * rows), squeeze=False)
-    delta = float(result.campaign.scenario.get("surface", {}).get("clearance", np.nan))
+    half_width = result.study.band
     for ax, parameter in zip(axes.flat, parameters, strict=False):
         for name in names:
             mine = table[table["controller"] == name]
@@ -257,7 +257,7 @@ def plot_outcomes(result: CampaignResult, parameters: list[str]) -> Figure:
             x = mine[parameter].astype(float).to_numpy()
             ax.scatter(x[ok], band[ok], s=6, color=colours[name], label=name)
             ax.scatter(x[~ok], band[~ok], s=14, marker="x", color=colours[name])
-        ax.axhline(1e3 * delta, color="k", linestyle="--", linewidth=0.8)
+        ax.axhline(1e3 * half_width, color="k", linestyle="--", linewidth=0.8)
         ax.set_yscale("log")
         ax.set_xlabel(parameter)
         ax.set_ylabel("band error [mm]")
@@ -268,11 +268,11 @@ def plot_outcomes(result: CampaignResult, parameters: list[str]) -> Figure:
     return fig
 
 
-def plot_band_error_histogram(result: CampaignResult, *, ax: Axes | None = None) -> Axes:
+def plot_band_error_histogram(result: StudyResult, *, ax: Axes | None = None) -> Axes:
     """Histograms of the band error (log-spaced bins, mm), one per controller."""
     ax = _axes(ax)
     table = result.table
-    names = list(result.campaign.controllers)
+    names = list(result.study.controllers)
     colours = controller_colours(names)
     values = 1e3 * table["band_error_m"].astype(float).to_numpy()
     finite = values[np.isfinite(values) & (values > 0)]
@@ -283,8 +283,7 @@ def plot_band_error_histogram(result: CampaignResult, *, ax: Axes | None = None)
         band = 1e3 * table.loc[table["controller"] == name, "band_error_m"].astype(float)
         band = band[np.isfinite(band) & (band > 0)]
         ax.hist(band, bins=bins, histtype="step", color=colours[name], label=name)
-    delta = float(result.campaign.scenario.get("surface", {}).get("clearance", np.nan))
-    ax.axvline(1e3 * delta, color="k", linestyle="--", linewidth=0.8, label="clearance")
+    ax.axvline(1e3 * result.study.band, color="k", linestyle="--", linewidth=0.8, label="band")
     ax.set_xscale("log")
     ax.set_xlabel("band error after settling [mm]")
     ax.set_ylabel("runs")

@@ -1,8 +1,10 @@
-"""The result of a simulation: time-first arrays, a status, and metrics as methods."""
+"""The result of a simulation: time-first arrays, a status, metrics as methods, and the one
+verdict every report uses (:meth:`SimulationResult.outcome`)."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -10,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
+from finemotion._strict_json import dumps
 from finemotion._validation import FloatArray
-from finemotion.errors import ConfigError
+from finemotion.errors import ConfigError, MetricNotMeasuredError
 
-__all__ = ["STATUSES", "SimulationResult"]
+__all__ = ["STATUSES", "Outcome", "SimulationResult", "finite_or_none"]
 
 STATUSES = {
     "completed": "the run reached its duration",
@@ -23,6 +26,51 @@ STATUSES = {
     "failed": "the controller or the plant raised an error",
 }
 """Why a run ended, by status name."""
+
+
+def finite_or_none(value: float | None) -> float | None:
+    """``value`` as a float, or ``None`` when it is ``None``, NaN or infinite (not measured).
+
+    Reports and JSON files hold ``None`` (``null``) for what was not measured, never NaN.
+    """
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Outcome:
+    """The verdict on one run: did it do the fine-motion task? (:meth:`SimulationResult.outcome`)
+
+    Attributes:
+        success: the run completed, the tool never touched the object, and ``|phi|``
+            stayed within ``band`` from ``settle_time`` on. Anything not measured fails.
+        reason: why not, in words (``""`` on success).
+        status: the run's status (:data:`STATUSES`).
+        completed: ``status == "completed"``.
+        contact: whether the tool point reached the object; ``None`` when no surface was
+            measured.
+        first_contact_s: when it first did [s], or ``None``.
+        band_error_m: ``max |phi|`` over ``t >= settle_time`` [m]; ``None`` when not
+            measured (no surface, or no sample after ``settle_time``).
+        settle_time_s: from when the band is judged [s].
+        band_m: the band's half-width [m] (the clearance by default).
+    """
+
+    success: bool
+    reason: str
+    status: str
+    completed: bool
+    contact: bool | None
+    first_contact_s: float | None
+    band_error_m: float | None
+    settle_time_s: float
+    band_m: float | None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The verdict as plain JSON values (``None`` for what was not measured)."""
+        return asdict(self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -48,7 +96,7 @@ class SimulationResult:
         V: (T,) the Lyapunov function of eq. (20) with the true parameters (nan for
             controllers other than the fine-motion controller).
         condition_number: (T,) ``|J_phi| |J2^{-1}|`` (nan for the baselines).
-        delta: the clearance of the growth surface [m].
+        delta: the clearance of the growth surface [m] (NaN when no surface was measured).
         status: one of :data:`STATUSES`; ``message`` says more.
         config: a plain description of the run (plant, controller, times).
     """
@@ -96,6 +144,11 @@ class SimulationResult:
         return self.status == "completed"
 
     @property
+    def measured(self) -> bool:
+        """Whether the run was measured against a growth surface (``phi`` has columns)."""
+        return bool(self.phi.shape[1])
+
+    @property
     def duration(self) -> float:
         """The simulated time span [s]."""
         return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
@@ -111,7 +164,12 @@ class SimulationResult:
         The crossing is located by cubic Hermite interpolation of the clearance between
         the two samples around it, using its rate (``d clearance/dt = phi_dot`` for the
         exact-distance surfaces; the secant elsewhere).
+
+        Raises:
+            MetricNotMeasuredError: the run was measured against no surface, so "no
+                contact" cannot be told from "not measured".
         """
+        self._require_surface("first_contact_time")
         c = self._min_clearance()
         below = np.flatnonzero(c <= 0.0)
         if below.size == 0:
@@ -128,7 +186,12 @@ class SimulationResult:
         return t0 + h * _hermite_root(c0, c1, d0 * h, d1 * h)
 
     def max_penetration(self) -> float:
-        """The deepest the tool point went into the real object [m] (0 if never)."""
+        """The deepest the tool point went into the real object [m] (0 if never).
+
+        Raises:
+            MetricNotMeasuredError: the run was measured against no surface.
+        """
+        self._require_surface("max_penetration")
         return float(max(0.0, -self._min_clearance().min())) if self.t.size else 0.0
 
     def max_abs_phi(self) -> float:
@@ -151,7 +214,9 @@ class SimulationResult:
         return float(np.linalg.norm(self.cartesian_error[-1])) if self.t.size else float("nan")
 
     def rms_torque(self) -> FloatArray:
-        """Root-mean-square torque per joint [N m], shape (nv,)."""
+        """Root-mean-square torque per joint [N m], shape (nv,) (NaN without samples)."""
+        if not self.t.size:
+            return np.full(self.tau.shape[1], np.nan)
         return np.sqrt(np.mean(self.tau**2, axis=0))
 
     def max_contact_force(self) -> float:
@@ -168,20 +233,101 @@ class SimulationResult:
         """
         return float(np.abs(np.diff(self.tau, axis=0)).sum()) if self.t.size > 1 else 0.0
 
-    def summary(self) -> dict[str, Any]:
-        """The metrics as plain numbers (for JSON reports)."""
-        contact = self.first_contact_time()
+    def _require_surface(self, metric: str) -> None:
+        if not self.measured:
+            raise MetricNotMeasuredError(
+                f"{metric}: this run was measured against no surface (simulate(..., "
+                "task=None)); give simulate a task to measure contact",
+                metric=metric,
+            )
+
+    def outcome(self, *, settle_time: float, band: float | None = None) -> Outcome:
+        """The one verdict on this run, used by every report, table and campaign row.
+
+        A success needs all of: the run completed (a run that diverged, became singular
+        or lost its model is never a success, whatever its samples say), the tool never
+        reached the object, and ``|phi| <= band`` at every sample from ``settle_time`` on.
+        A metric that was not measured (no surface, no sample after ``settle_time``, a
+        non-finite value) is ``None`` and fails.
+
+        Args:
+            settle_time: from when the band is judged [s], >= 0.
+            band: the band's half-width [m]; default the clearance ``delta`` (within
+                ``delta`` of the growth surface: between the object and twice the
+                clearance).
+
+        Raises:
+            ConfigError: a negative or non-finite settle time, a non-positive band.
+        """
+        if not (isinstance(settle_time, (int, float)) and math.isfinite(settle_time)):
+            raise ConfigError(
+                f"settle_time must be a finite number >= 0, got {settle_time!r}",
+                name="settle_time",
+                value=settle_time,
+            )
+        if settle_time < 0:
+            raise ConfigError(
+                f"settle_time must be >= 0, got {settle_time!r}",
+                name="settle_time",
+                value=settle_time,
+            )
+        if band is not None and not (math.isfinite(band) and band > 0):
+            raise ConfigError(f"band must be > 0 [m], got {band!r}", name="band", value=band)
+        width = finite_or_none(self.delta) if band is None else float(band)
+        completed = self.completed
+        contact: bool | None = None
+        first: float | None = None
+        band_error: float | None = None
+        if self.measured:
+            first = self.first_contact_time()
+            contact = first is not None
+            has_samples = bool(self.t.size) and float(self.t[-1]) >= settle_time - 1e-12
+            band_error = (
+                finite_or_none(self.max_band_error(after=settle_time)) if has_samples else None
+            )
+        reasons = []
+        if not completed:
+            reasons.append(f"the run did not complete ({self.status})")
+        if contact is None:
+            reasons.append("contact not measured (no surface)")
+        elif contact:
+            reasons.append(f"the tool touched the object at {first:.4g} s")
+        if band_error is None:
+            reasons.append(f"band error after {settle_time:g} s not measured")
+        elif width is None:
+            reasons.append("no band to judge against (no clearance)")
+        elif band_error > width:
+            reasons.append(
+                f"band error {1e3 * band_error:.3g} mm after {settle_time:g} s exceeds "
+                f"{1e3 * width:.3g} mm"
+            )
+        return Outcome(
+            success=not reasons,
+            reason="; ".join(reasons),
+            status=self.status,
+            completed=completed,
+            contact=contact,
+            first_contact_s=first,
+            band_error_m=band_error,
+            settle_time_s=float(settle_time),
+            band_m=width,
+        )
+
+    def summary(self, *, settle_time: float = 0.0, band: float | None = None) -> dict[str, Any]:
+        """The outcome (:meth:`outcome`) and the metrics as plain JSON values: ``None``
+        (``null``) for what was not measured, never NaN."""
+        outcome = self.outcome(settle_time=settle_time, band=band)
+        measured = self.measured
         return {
-            "status": self.status,
+            **outcome.as_dict(),
             "message": self.message,
             "duration_s": self.duration,
-            "first_contact_s": contact,
-            "max_penetration_m": self.max_penetration(),
+            "max_penetration_m": self.max_penetration() if measured else None,
+            "max_abs_phi_m": finite_or_none(self.max_abs_phi()),
             "max_contact_force_N": self.max_contact_force(),
-            "max_abs_phi_m": self.max_abs_phi(),
-            "final_tracking_error_m": self.final_tracking_error(),
-            "rms_torque_Nm": self.rms_torque().tolist(),
-            "torque_variation_Nm": self.torque_variation(),
+            "final_tracking_error_m": finite_or_none(self.final_tracking_error()),
+            "rms_torque_Nm": finite_or_none(float(np.linalg.norm(self.rms_torque()))),
+            "torque_variation_Nm": finite_or_none(self.torque_variation()),
         }
 
     # ------------------------------------------------------------------ files
@@ -205,7 +351,7 @@ class SimulationResult:
             "config": self.config,
         }
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, _meta=np.array(json.dumps(meta, default=_jsonable)), **arrays)
+        np.savez_compressed(path, _meta=np.array(dumps(meta, default=_jsonable)), **arrays)
         return path
 
     @classmethod
@@ -214,6 +360,8 @@ class SimulationResult:
         with np.load(Path(path), allow_pickle=False) as archive:
             meta = json.loads(str(archive["_meta"]))
             arrays = {name: archive[name] for name in archive.files if name != "_meta"}
+        if meta["delta"] is None:  # no surface was measured (strict JSON has no NaN)
+            meta["delta"] = math.nan
         # Files written before contact forces were recorded.
         arrays.setdefault("contact_force", np.zeros((arrays["t"].size, 3)))
         return cls(**arrays, **meta)

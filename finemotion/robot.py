@@ -1,4 +1,4 @@
-"""The arm: a Pinocchio model that finemotion owns, plus the tool point (DESIGN §2).
+"""The arm: a Pinocchio model that finemotion owns, plus the tool point.
 
 A :class:`Robot` is immutable from the outside: every change of parameters
 (``with_parameters``, ``perturbed``, ``with_payload``, ``with_damping``) returns a new
@@ -38,10 +38,10 @@ from finemotion.dynamics import (
     slotine_li_regressor,
 )
 from finemotion.errors import ConfigError, FrameNotFoundError
+from finemotion.kinematics import ToolKinematics
 
 __all__ = ["Payload", "Robot", "paper_arm"]
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _TOOL_POINT_FRAME = "finemotion_tool_point"
 
 
@@ -67,7 +67,7 @@ class Robot:
     Build one with :meth:`from_urdf`, :meth:`from_example` or :func:`paper_arm`.
 
     The tool point ``x = p(q)`` is the world position of ``tool_frame`` plus
-    ``tool_offset`` expressed in that frame. Dynamics follow DESIGN §2:
+    ``tool_offset`` expressed in that frame. Dynamics follow
     ``M(q) qdd + C(q, v) v + B0 v + g(q) = tau``, with ``C`` the Christoffel-consistent
     Coriolis matrix and ``B0 = diag(model.damping)`` the viscous joint damping.
     """
@@ -99,7 +99,8 @@ class Robot:
         if tool_frame not in frame_names:
             raise FrameNotFoundError(tool_frame, frame_names)
         self._tool_frame = tool_frame
-        self._tool_offset = check.vector(tool_offset, 3, "tool_offset")
+        # A copy: the caller's array stays the caller's (and writeable).
+        self._tool_offset = check.vector(tool_offset, 3, "tool_offset").copy()
         self._tool_offset.flags.writeable = False
         frame_id = self._model.getFrameId(tool_frame)
         if self._model.existFrame(_TOOL_POINT_FRAME):
@@ -119,13 +120,13 @@ class Robot:
             )
         self._tool_id = frame_id
         self._data = self._model.createData()
+        self._kinematics = ToolKinematics(self._model, frame_id)
         if reference_configuration is None:
             q_ref = pin.neutral(self._model)
         else:
             q_ref = check.vector(reference_configuration, self._model.nq, "reference_configuration")
         self._q_ref = np.array(q_ref)
         self._q_ref.flags.writeable = False
-        self._zero_v = np.zeros(self._model.nv)
 
     # ------------------------------------------------------------------ constructors
 
@@ -358,15 +359,18 @@ class Robot:
 
     # ------------------------------------------------------------------ kinematics
 
+    def tool_kinematics(self) -> ToolKinematics:
+        """A new :class:`~finemotion.kinematics.ToolKinematics` of the tool point, with its
+        own copy of the model and its own data (one per owner; nothing is shared)."""
+        return ToolKinematics(self._model, self._tool_id)
+
     def tool_position(self, q: ArrayLike) -> FloatArray:
         """World position of the tool point, ``x = p(q)``, shape (3,) [m].
 
         Args:
             q: joint positions, shape (nq,) [rad].
         """
-        q = self._q(q)
-        pin.forwardKinematics(self._model, self._data, q)
-        return pin.updateFramePlacement(self._model, self._data, self._tool_id).translation.copy()
+        return self._kinematics.position(self._q(q))
 
     def tool_jacobian(self, q: ArrayLike) -> FloatArray:
         """Linear Jacobian of the tool point ``J_p(q)``, shape (3, nv), LOCAL_WORLD_ALIGNED.
@@ -374,25 +378,18 @@ class Robot:
         Args:
             q: joint positions, shape (nq,) [rad].
         """
-        q = self._q(q)
-        J = pin.computeFrameJacobian(self._model, self._data, q, self._tool_id, _LWA)
-        return np.array(J[:3])
+        return self._kinematics.jacobian(self._q(q))[1]
 
     def tool_velocity(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """World velocity of the tool point, ``xdot = J_p v``, shape (3,) [m/s]."""
-        q, v = self._q(q), self._v(v)
-        pin.forwardKinematics(self._model, self._data, q, v)
-        return pin.getFrameVelocity(self._model, self._data, self._tool_id, _LWA).linear.copy()
+        return self._kinematics.velocity(self._q(q), self._v(v))[1]
 
     def tool_drift_acceleration(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """Classical linear acceleration of the tool point at zero joint acceleration.
 
         ``a0 = Jdot_p v``, so that ``xddot = J_p qdd + a0``; shape (3,) [m/s^2].
         """
-        q, v = self._q(q), self._v(v)
-        pin.forwardKinematics(self._model, self._data, q, v, self._zero_v)
-        acc = pin.getFrameClassicalAcceleration(self._model, self._data, self._tool_id, _LWA)
-        return acc.linear.copy()
+        return self._kinematics.drift_acceleration(self._q(q), self._v(v))
 
     def tool_jacobian_derivative(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """Time derivative of the tool Jacobian, ``Jdot_p(q, v)``, shape (3, nv) [m/s per rad].
@@ -400,11 +397,7 @@ class Robot:
         The linear part of ``pin.getFrameJacobianTimeVariation`` in LOCAL_WORLD_ALIGNED:
         ``d/dt J_p(q(t)) = Jdot_p`` and ``Jdot_p v`` = :meth:`tool_drift_acceleration`.
         """
-        q, v = self._q(q), self._v(v)
-        pin.computeJointJacobiansTimeVariation(self._model, self._data, q, v)
-        pin.updateFramePlacements(self._model, self._data)
-        dJ = pin.getFrameJacobianTimeVariation(self._model, self._data, self._tool_id, _LWA)
-        return np.array(dJ[:3])
+        return np.array(self._kinematics.second_order(self._q(q), self._v(v))[2])
 
     # ------------------------------------------------------------------ dynamics
 
@@ -445,7 +438,7 @@ class Robot:
 
     @property
     def parameters(self) -> FloatArray:
-        """``theta``, shape (p,): 10 dynamic parameters per body, then the damping (DESIGN §2)."""
+        """``theta``, shape (p,): 10 dynamic parameters per body, then the damping."""
         return model_parameters(self._model)
 
     @property
@@ -647,7 +640,7 @@ class Robot:
     def slotine_li_regressor(
         self, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike
     ) -> FloatArray:
-        """Exact ``Y_r(q, v, v_r, a_r)``, shape (nv, p) (eq. 16, DESIGN §3).
+        """Exact ``Y_r(q, v, v_r, a_r)``, shape (nv, p) (eq. 16).
 
         ``Y_r theta = M a_r + C(q, v) v_r + g + B0 v_r``.
         """
@@ -731,15 +724,6 @@ class Robot:
         q0, q1 = check.vector(q0, self.nq, "q0"), check.vector(q1, self.nq, "q1")
         return pin.difference(self._model, q0, q1)
 
-    # Internal accessors for sibling modules (never for users).
-    @property
-    def _pin(self) -> tuple[pin.Model, pin.Data]:
-        return self._model, self._data
-
-    @property
-    def _tool_frame_id(self) -> int:
-        return int(self._tool_id)
-
 
 def _last_body_frame(model: pin.Model) -> str:
     bodies = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
@@ -763,7 +747,7 @@ def _noisy(inertia: pin.Inertia, noise: float, rng: np.random.Generator) -> pin.
 
 
 def paper_arm(*, damping: ArrayLike | float = 0.0) -> Robot:
-    """The 2-DOF arm of the paper's study (section 6, DESIGN §9), tool frame ``tool``.
+    """The 2-DOF arm of the paper's study (section 6), tool frame ``tool``.
 
     Vertical X–Z plane, gravity -Z, both joints about -Y: at ``q = 0`` both links
     point along +X and the tip is at ``x = l1 cos q1 + l2 cos(q1 + q2)``,

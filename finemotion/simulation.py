@@ -1,4 +1,4 @@
-"""The simulation loop: a controller driving a plant, continuous or sampled (DESIGN §10).
+"""The simulation loop: a controller driving a plant, continuous or sampled.
 
 The loop owns time and state ``(q, v, z)``, where ``z`` is the controller's state
 (``theta_hat`` and any integrator):
@@ -6,13 +6,18 @@ The loop owns time and state ``(q, v, z)``, where ``z`` is the controller's stat
 - **continuous control**: the controller is evaluated inside the integrator, and ``z``
   is integrated with the plant;
 - **sampled control** (``control_period``): the controller runs at the sampling
-  instants, its torque is held (zero-order hold) while the plant integrates over
-  ``control_period / dt`` sub-steps, and ``z`` advances by one Euler step per period,
-  as a digital controller's would.
+  instants, its torque is held (zero-order hold) while the plant advances over
+  ``control_period / dt`` steps (:meth:`Plant.advance <finemotion.Plant.advance>`), and
+  ``z`` advances by one Euler step per period, as a digital controller's would.
 
-Integrators: ``"rk4"`` (fixed step ``dt``), or scipy's adaptive ``"rk45"`` and
-``"dop853"`` (``rtol``/``atol``), stepped by hand so that a run that fails keeps what it
-computed.
+Integrators: ``"rk4"`` (fixed step ``dt``, :func:`~finemotion.integration.rk4_step`), or
+scipy's adaptive ``"rk45"`` and ``"dop853"`` (``rtol``/``atol``), stepped by hand so that
+a run that fails keeps what it computed.
+
+Every run is measured against a growth surface: ``task``, by default the controller's
+constraint or the one its trajectory was planned on (:func:`~finemotion.plan_on_surface`).
+A run with no surface at all (``task=None``, e.g. an excitation run) measures no clearance:
+its contact and band metrics are not measured and its outcome is never a success.
 """
 
 from __future__ import annotations
@@ -28,7 +33,6 @@ from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
 from finemotion.controllers.controller import Command, Controller
-from finemotion.controllers.fine_motion import FineMotionController
 from finemotion.errors import (
     ConfigError,
     FinemotionError,
@@ -36,15 +40,23 @@ from finemotion.errors import (
     SimulationDivergedError,
     SingularConstraintError,
 )
+from finemotion.integration import rk4_step
 from finemotion.plants.plant import Plant
 from finemotion.results import SimulationResult
 
-__all__ = ["INTEGRATORS", "simulate"]
-
-_EMPTY = np.zeros(0)
+__all__ = ["INTEGRATORS", "MAX_STEPS", "simulate"]
 
 INTEGRATORS = ("rk4", "rk45", "dop853")
 """The integrators :func:`simulate` accepts."""
+
+MAX_STEPS = 2_000_000
+"""The most steps (``duration / dt``) a simulation takes: beyond, a
+:class:`~finemotion.ConfigError` is raised before anything is allocated. The log keeps
+every sample (about 2.5 kB a step for a 7-DOF arm with its 77 parameters), so this bound
+keeps a run within a few GB."""
+
+AUTO = "auto"
+"""``simulate(task=AUTO)``: measure against the controller's or the trajectory's surface."""
 
 
 def simulate(
@@ -58,7 +70,7 @@ def simulate(
     control_period: float | None = None,
     integrator: str = "rk4",
     progress: bool = False,
-    task: Constraint | None = None,
+    task: Constraint | str | None = AUTO,
     max_velocity: float = 1e3,
     rtol: float = 1e-8,
     atol: float = 1e-10,
@@ -76,8 +88,10 @@ def simulate(
             zero-order-hold controller, a multiple of ``dt`` [s].
         integrator: one of :data:`INTEGRATORS`.
         progress: show a tqdm progress bar.
-        task: the growth surface to measure ``phi`` and the clearance against; default
-            the controller's constraint (the baselines know none: give it here).
+        task: the growth surface to measure ``phi`` and the clearance against.
+            ``"auto"`` (the default): the controller's constraint, else the one its
+            trajectory was planned on; a run that would know neither is refused.
+            ``None``: measure no surface (contact and band metrics are not measured).
         max_velocity: a joint speed beyond this counts as divergence [rad/s].
         rtol: relative tolerance of the adaptive integrators.
         atol: absolute tolerance of the adaptive integrators.
@@ -89,7 +103,8 @@ def simulate(
 
     Raises:
         ConfigError: bad arguments (sizes, a control period that is not a multiple of
-            ``dt``, an unknown integrator, a plant and a controller for different arms).
+            ``dt``, more than :data:`MAX_STEPS` steps, an unknown integrator, a plant and
+            a controller for different arms, no surface to measure against).
     """
     if not isinstance(plant, Plant):
         raise ConfigError(f"plant must be a finemotion Plant, got {plant!r}", name="plant")
@@ -112,6 +127,13 @@ def simulate(
         )
     duration = check.positive(duration, "duration")
     dt = check.positive(dt, "dt")
+    if not duration / dt <= MAX_STEPS:
+        raise ConfigError(
+            f"duration / dt = {duration / dt:.3g} steps exceeds the bound of {MAX_STEPS:,}: "
+            f"shorten the duration ({duration:g} s) or lengthen dt ({dt:g} s)",
+            name="dt",
+            value=dt,
+        )
     n_steps = check.whole_multiple(duration, dt)
     if n_steps is None:
         raise ConfigError(
@@ -138,9 +160,7 @@ def simulate(
             )
     q = check.vector(q0, robot.nq, "q0").copy()
     v = np.zeros(robot.nv) if v0 is None else check.vector(v0, robot.nv, "v0").copy()
-    task = task if task is not None else controller.constraint
-    if task is not None and not isinstance(task, Constraint):
-        raise ConfigError(f"task must be a finemotion.Constraint, got {task!r}", name="task")
+    measured = _measured_task(task, controller)
 
     times = np.arange(n_steps + 1) * dt
     sampled = control_period is not None
@@ -149,14 +169,16 @@ def simulate(
         controller.prepare(stage_times[::substeps] if sampled else stage_times)
     log = _Log(robot.nq, robot.nv, controller, plant)
     z = controller.init()
-    stepper = _Stepper(plant, controller, robot.nq == robot.nv, max_velocity)
+    loop = _Loop(plant, controller, max_velocity)
     status, message = "completed", ""
     bar = _progress(progress, n_steps)
     try:
-        if integrator == "rk4":
-            stepper.run_rk4(times, q, v, z, dt, substeps if sampled else 0, log, bar)
+        if integrator == "rk4" and sampled:
+            loop.run_sampled(times, q, v, z, dt, substeps, log, bar)
+        elif integrator == "rk4":
+            loop.run_continuous(times, q, v, z, dt, log, bar)
         else:
-            stepper.run_adaptive(
+            loop.run_adaptive(
                 times, q, v, z, substeps if sampled else 0, integrator, rtol, atol, log, bar
             )
     except SimulationDivergedError as e:
@@ -180,8 +202,28 @@ def simulate(
         "integrator": integrator,
         "q0": np.asarray(q0, dtype=float).tolist(),
         "v0": None if v0 is None else np.asarray(v0, dtype=float).tolist(),
+        "task": None if measured is None else repr(measured),
     }
-    return _measure(log, plant, controller, task, status, message, config)
+    return _measure(log, plant, controller, measured, status, message, config)
+
+
+def _measured_task(task: Constraint | str | None, controller: Controller) -> Constraint | None:
+    """The surface a run is measured against (see :func:`simulate`'s ``task``)."""
+    if isinstance(task, Constraint) or task is None:
+        return task
+    if task != AUTO:
+        raise ConfigError(
+            f"task must be a finemotion.Constraint, None or {AUTO!r}, got {task!r}", name="task"
+        )
+    found = controller.constraint or controller.trajectory.task
+    if found is None:
+        raise ConfigError(
+            "this run knows no surface to measure the clearance against: the controller has "
+            "no constraint and its trajectory was not planned on one. Give task=<Constraint> "
+            "(the growth surface), or task=None to measure none (no contact or band metric)",
+            name="task",
+        )
+    return found
 
 
 # ---------------------------------------------------------------------- stepping
@@ -247,19 +289,27 @@ class _Log:
         }
 
 
-class _Stepper:
-    def __init__(
-        self, plant: Plant, controller: Controller, flat: bool, max_velocity: float
-    ) -> None:
+class _Loop:
+    """The stepping of one run: the controller and the plant, with the divergence check."""
+
+    def __init__(self, plant: Plant, controller: Controller, max_velocity: float) -> None:
         self.plant = plant
         self.controller = controller
-        self.flat = flat
-        self.model = plant.robot.model
+        model = plant.robot.model
+        self.model = model
+        self.nq, self.nv = model.nq, model.nv
         self.max_velocity = check.positive(max_velocity, "max_velocity")
         self.contact = plant.contact_force
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        return q + dq if self.flat else pin.integrate(self.model, q, dq)
+        return q + dq if self.nq == self.nv else pin.integrate(self.model, q, dq)
+
+    def add(self, y: FloatArray, dy: FloatArray) -> FloatArray:
+        """``(q, v, z) (+) (dq, dv, dz)`` on the stacked state."""
+        nq, nv = self.nq, self.nv
+        if nq == nv:
+            return y + dy
+        return np.concatenate((pin.integrate(self.model, y[:nq], dy[:nv]), y[nq:] + dy[nv:]))
 
     def check(self, t: float, q: FloatArray, v: FloatArray) -> None:
         speed = float(np.abs(v).max())
@@ -271,36 +321,7 @@ class _Stepper:
                 reason="runaway velocity" if math.isfinite(speed) else "non-finite state",
             )
 
-    def hold(
-        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """One step of the plant under a held torque; also its multiplier and contact at ``t``.
-
-        RK4 on the plant's accelerations, unless the plant steps itself.
-        """
-        plant = self.plant
-        if plant.steps_held_torque:
-            q_next, v_next = plant.advance(t, q, v, tau, h)
-            return q_next, v_next, _EMPTY, self.contact()
-        accel, integrate = plant.acceleration, self.integrate
-        half = 0.5 * h
-        a1, lam = accel(t, q, v, tau)
-        contact = self.contact()
-        v2 = v + half * a1
-        a2, _ = accel(t + half, integrate(q, half * v), v2, tau)
-        v3 = v + half * a2
-        a3, _ = accel(t + half, integrate(q, half * v2), v3, tau)
-        v4 = v + h * a3
-        a4, _ = accel(t + h, integrate(q, h * v3), v4, tau)
-        sixth = h / 6.0
-        return (
-            integrate(q, sixth * (v + 2.0 * (v2 + v3) + v4)),
-            v + sixth * (a1 + 2.0 * (a2 + a3) + a4),
-            lam,
-            contact,
-        )
-
-    def run_rk4(
+    def run_sampled(
         self,
         times: FloatArray,
         q: FloatArray,
@@ -311,53 +332,79 @@ class _Stepper:
         log: _Log,
         bar: Any,
     ) -> None:
-        step, accel = self.controller.step, self.plant.acceleration
-        integrate = self.integrate
+        """Zero-order hold: the command of each sampling instant, held over ``substeps``
+        plant steps; ``z`` takes one Euler step per period."""
+        step, advance = self.controller.step, self.plant.advance
         n = times.size - 1
-        half = 0.5 * h
-        sixth = h / 6.0
         cmd, z_dot = step(float(times[0]), q, v, z)
         for k in range(n):
             t = float(times[k])
-            if substeps:
-                z_now = z
-                if k % substeps == 0:
-                    if k:
-                        cmd, z_dot = step(t, q, v, z)
-                    z = z + (substeps * h) * z_dot
-                q_now, v_now = q, v
-                try:
-                    q, v, lam, contact = self.hold(t, q, v, cmd.tau, h)
-                except SimulationDivergedError:
-                    # The sample at t was computed before the plant failed: keep it.
-                    log.write(t, q_now, v_now, z_now, cmd, np.zeros(log.plant_m), self.contact())
-                    raise
-                log.write(t, q_now, v_now, z_now, cmd, lam, contact)
-            else:
+            z_now = z
+            if k % substeps == 0:
                 if k:
                     cmd, z_dot = step(t, q, v, z)
-                a1, lam = accel(t, q, v, cmd.tau)
-                log.write(t, q, v, z, cmd, lam, self.contact())
-                tm = t + half
-                q2, v2, z2 = integrate(q, half * v), v + half * a1, z + half * z_dot
-                c2, zd2 = step(tm, q2, v2, z2)
-                a2, _ = accel(tm, q2, v2, c2.tau)
-                q3, v3, z3 = integrate(q, half * v2), v + half * a2, z + half * zd2
-                c3, zd3 = step(tm, q3, v3, z3)
-                a3, _ = accel(tm, q3, v3, c3.tau)
-                t4 = float(times[k + 1])
-                q4, v4, z4 = integrate(q, h * v3), v + h * a3, z + h * zd3
-                c4, zd4 = step(t4, q4, v4, z4)
-                a4, _ = accel(t4, q4, v4, c4.tau)
-                q = integrate(q, sixth * (v + 2.0 * (v2 + v3) + v4))
-                v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-                z = z + sixth * (z_dot + 2.0 * (zd2 + zd3) + zd4)
+                z = z + (substeps * h) * z_dot
+            try:
+                stepped = advance(t, q, v, cmd.tau, h)
+            except SimulationDivergedError:
+                # The sample at t was computed before the plant failed: keep it.
+                log.write(t, q, v, z_now, cmd, np.zeros(log.plant_m), self.contact())
+                raise
+            log.write(t, q, v, z_now, cmd, stepped.multiplier, stepped.contact_force)
+            q, v = stepped.q, stepped.v
             self.check(float(times[k + 1]), q, v)
             if bar is not None and (k + 1) % 100 == 0:
                 bar.update(100)
         t = float(times[n])
-        if not substeps or n % substeps == 0:
+        if n % substeps == 0:
             cmd, _ = step(t, q, v, z)
+        _, lam = self.plant.acceleration(t, q, v, cmd.tau)
+        log.write(t, q, v, z, cmd, lam, self.contact())
+
+    def run_continuous(
+        self,
+        times: FloatArray,
+        q: FloatArray,
+        v: FloatArray,
+        z: FloatArray,
+        h: float,
+        log: _Log,
+        bar: Any,
+    ) -> None:
+        """The controller inside RK4: ``(q, v, z)`` integrated together."""
+        step, accel = self.controller.step, self.plant.acceleration
+        nq, nv = self.nq, self.nv
+        qv = nq + nv
+
+        def rate(t: float, y: FloatArray) -> FloatArray:
+            q_k, v_k, z_k = y[:nq], y[nq:qv], y[qv:]
+            command, z_rate = step(t, q_k, v_k, z_k)
+            a, _ = accel(t, q_k, v_k, command.tau)
+            return np.concatenate((v_k, a, z_rate))
+
+        n = times.size - 1
+        cmd, z_dot = step(float(times[0]), q, v, z)
+        for k in range(n):
+            t = float(times[k])
+            if k:
+                cmd, z_dot = step(t, q, v, z)
+            a1, lam = accel(t, q, v, cmd.tau)
+            log.write(t, q, v, z, cmd, lam, self.contact())
+            y = rk4_step(
+                rate,
+                t,
+                np.concatenate((q, v, z)),
+                h,
+                self.add,
+                k1=np.concatenate((v, a1, z_dot)),
+                t_next=float(times[k + 1]),
+            )
+            q, v, z = y[:nq], y[nq:qv], y[qv:]
+            self.check(float(times[k + 1]), q, v)
+            if bar is not None and (k + 1) % 100 == 0:
+                bar.update(100)
+        t = float(times[n])
+        cmd, _ = step(t, q, v, z)
         _, lam = accel(t, q, v, cmd.tau)
         log.write(t, q, v, z, cmd, lam, self.contact())
 
@@ -470,27 +517,21 @@ def _measure(
     n = logs["t"].size
     robot = plant.robot
     t, q, v = logs["t"], logs["q"], logs["v"]
-    model = robot.model
-    data = model.createData()
-    frame = robot._tool_frame_id
+    kinematics = robot.tool_kinematics()
     desired = controller.trajectory.sample(t)
     q_desired = desired.q
     if robot.nq == robot.nv:
         joint_error = q - q_desired
     else:
         joint_error = np.array(
-            [pin.difference(model, a, b) for a, b in zip(q_desired, q, strict=True)]
+            [kinematics.difference(a, b) for a, b in zip(q_desired, q, strict=True)]
         ).reshape(n, robot.nv)
     x = np.zeros((n, 3))
     xdot = np.zeros((n, 3))
     x_desired = np.zeros((n, 3))
-    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     for i in range(n):
-        pin.forwardKinematics(model, data, q_desired[i])
-        x_desired[i] = pin.updateFramePlacement(model, data, frame).translation
-        pin.forwardKinematics(model, data, q[i], v[i])
-        x[i] = pin.updateFramePlacement(model, data, frame).translation
-        xdot[i] = pin.getFrameVelocity(model, data, frame, lwa).linear
+        x_desired[i] = kinematics.position(q_desired[i])
+        x[i], xdot[i] = kinematics.velocity(q[i], v[i])
     m = task.dim if task is not None else 0
     phi = np.zeros((n, m))
     phi_dot = np.zeros((n, m))
@@ -502,13 +543,7 @@ def _measure(
             phi[i] = theta - task.delta
             phi_dot[i] = G @ xdot[i]
             clearance[i] = theta / np.sqrt(np.einsum("ij,ij->i", G, G))
-    # V of eq. (20) belongs to the paper's law; the projection's pull is not in it.
-    V = (
-        _lyapunov(logs, plant, controller)
-        if isinstance(controller, FineMotionController)
-        and not controller.describe().get("physically_consistent")
-        else np.full(n, np.nan)
-    )
+    V = controller.lyapunov(robot, q, logs["S"], logs["e"], logs["theta"])
     return SimulationResult(
         t=t,
         q=q,
@@ -530,35 +565,10 @@ def _measure(
         x=x,
         x_desired=x_desired,
         cartesian_error=x - x_desired,
-        V=V,
+        V=np.full(n, np.nan) if V is None else V,
         condition_number=logs["cond"],
         delta=float(task.delta) if task is not None else float("nan"),
         status=status,
         message=message,
         config=config,
-    )
-
-
-def _lyapunov(
-    logs: dict[str, FloatArray], plant: Plant, controller: FineMotionController
-) -> FloatArray:
-    """``V = (S^T M S + dtheta^T Gamma^-1 dtheta + dq1^T P dq1) / 2`` (eq. 20), true M and theta.
-
-    ``P = 2 alpha K1`` with ``K1`` the q1 block of ``Kd + B0`` (true damping); entries of
-    ``theta`` with ``Gamma = 0`` do not adapt and are left out (their error is constant).
-    """
-    robot = plant.robot
-    model = robot.model
-    data = model.createData()
-    c = controller.config
-    adapting = c.Gamma > 0.0
-    q1 = list(controller.constraint.q1_indices)
-    P = 2.0 * c.alpha * (c.Kd + robot.damping)[q1]
-    d_theta = logs["theta"][:, adapting] - robot.parameters[adapting]
-    S, e = logs["S"], logs["e"]
-    kinetic = np.array(
-        [s @ pin.crba(model, data, q) @ s for s, q in zip(S, logs["q"], strict=True)]
-    )
-    return 0.5 * (
-        kinetic.reshape(-1) + (d_theta**2 / c.Gamma[adapting]).sum(axis=1) + (e**2 * P).sum(axis=1)
     )

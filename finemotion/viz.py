@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from finemotion._validation import FloatArray
-from finemotion.errors import ConfigError, FinemotionError
+from finemotion.errors import ConfigError, FinemotionError, MissingDependencyError
 from finemotion.results import SimulationResult
 from finemotion.robot import Robot, paper_arm
 from finemotion.surfaces import (
@@ -46,7 +46,7 @@ __all__ = [
 _INSTALL = "pip install 'finemotion[viz]'"
 
 
-class BrowserNotFoundError(FinemotionError):
+class BrowserNotFoundError(MissingDependencyError):
     """No Chromium to render with."""
 
 
@@ -59,8 +59,10 @@ def _meshcat() -> Any:
             import meshcat.animation
             import meshcat.geometry
             import meshcat.transformations
-    except ImportError as e:  # pragma: no cover - the viz extra is installed in CI
-        raise FinemotionError(f"meshcat is needed for animations: {_INSTALL}") from e
+    except ImportError as e:  # pragma: no cover - meshcat is a base dependency
+        raise MissingDependencyError(
+            "meshcat is needed for animations", install="pip install finemotion"
+        ) from e
     return meshcat
 
 
@@ -372,8 +374,8 @@ def find_chromium() -> str:
         if found:
             return found
     raise BrowserNotFoundError(
-        "no Chromium found on PATH (looked for chromium, chromium-browser, google-chrome): "
-        "install Debian's package with `apt-get install chromium`"
+        "no Chromium found on PATH (looked for chromium, chromium-browser, google-chrome)",
+        install="apt-get install chromium",
     )
 
 
@@ -417,8 +419,8 @@ def render_frames(
     """
     try:
         from playwright.sync_api import sync_playwright
-    except ImportError as e:  # pragma: no cover - the viz extra is installed in CI
-        raise FinemotionError(f"playwright is needed to render: {_INSTALL}") from e
+    except ImportError as e:
+        raise MissingDependencyError("playwright is needed to render", install=_INSTALL) from e
     browser_path = executable or find_chromium()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -464,7 +466,7 @@ def render_video(
     try:
         import imageio_ffmpeg
     except ImportError as e:  # pragma: no cover - the viz extra is installed in CI
-        raise FinemotionError(f"imageio-ffmpeg is needed for videos: {_INSTALL}") from e
+        raise MissingDependencyError("imageio-ffmpeg is needed for videos", install=_INSTALL) from e
     from matplotlib.image import imread
 
     if duration is None:

@@ -42,8 +42,9 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture(scope="session")
-def quick_reproduction(tmp_path_factory):
-    """One ``finemotion reproduce --quick --json`` through the installed command: (dir, summary)."""
+def reproduction(tmp_path_factory):
+    """One ``finemotion reproduce --json`` (the whole study) through the installed command:
+    (dir, summary)."""
     import json
     import shutil
     import subprocess
@@ -54,13 +55,25 @@ def quick_reproduction(tmp_path_factory):
     exe = Path(sys.executable).with_name("finemotion")
     command = [str(exe)] if exe.exists() else [shutil.which("finemotion") or "finemotion"]
     done = subprocess.run(
-        [*command, "reproduce", "--quick", "--json", "--out", str(out)],
+        [*command, "reproduce", "--json", "--out", str(out)],
         capture_output=True,
         text=True,
         check=True,
-        timeout=300,
+        timeout=900,
     )
     return out, json.loads(done.stdout)
+
+
+@pytest.fixture(scope="session")
+def mujoco_reproduction(tmp_path_factory):
+    """One ``finemotion reproduce --quick --plant mujoco``, in process: (dir, summary)."""
+    import json
+
+    from finemotion.cli import main
+
+    out = tmp_path_factory.mktemp("mujoco")
+    assert main(["reproduce", "--quick", "--plant", "mujoco", "--out", str(out)]) == 0
+    return out, json.loads((out / "summary.json").read_text())
 
 
 def _leftovers() -> list[psutil.Process]:

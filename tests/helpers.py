@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -36,3 +37,39 @@ def smallest_pseudo_inertia_eigenvalue(theta: np.ndarray, n_bodies: int) -> floa
         ).min()
         for j in range(n_bodies)
     )
+
+
+class Task(NamedTuple):
+    """A robot, its task (the constraint on the growth surface) and the desired trajectory."""
+
+    robot: fm.Robot
+    constraint: fm.Constraint
+    trajectory: fm.SampledJointTrajectory
+    setup: fm.studies.Setup
+
+
+def study(name: str = "paper_study", **changes) -> fm.studies.Study:
+    """A shipped study with dotted-key changes (``"truth.mass_scale"`` as ``truth__mass_scale``)."""
+    loaded = fm.studies.load_study(name)
+    dotted = {key.replace("__", "."): value for key, value in changes.items()}
+    return loaded.with_changes(dotted) if dotted else loaded
+
+
+def setup_of(name: str = "paper_study", **changes) -> fm.studies.Setup:
+    """The built objects of a shipped study's scenario (see :func:`study`)."""
+    return fm.studies.build_setup(study(name, **changes).scenario)
+
+
+def task_of(name: str = "paper_study", **changes) -> Task:
+    """The nominal robot, task and trajectory of a shipped study's scenario."""
+    built = setup_of(name, **changes)
+    return Task(built.nominal, built.task, built.trajectory, built)
+
+
+def controller_of(controller: str, name: str = "paper_study", **changes):
+    """``(scenario, setup, controller)`` of one of a shipped study's controllers."""
+    chosen = study(name, **changes)
+    spec = chosen.controllers[controller]
+    scenario = chosen.scenario.with_changes(spec["set"])
+    setup = fm.studies.build_setup(scenario)
+    return scenario, setup, fm.studies.build_controller(spec["controller"], scenario, setup)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import math
 import os
 import shutil
@@ -20,15 +21,15 @@ import pytest
 from distributed import LocalCluster
 
 import finemotion as fm
-from finemotion.campaign import (
-    _executor,
-    list_campaigns,
-    load_campaign,
-    parse_campaign,
-    run_campaign,
+from finemotion.cli import main
+from finemotion.studies import (
+    list_studies,
+    load_study,
+    open_executor,
+    parse_study,
+    run_study,
     wilson_interval,
 )
-from finemotion.cli import main
 
 SMALL = """
 name = "small"
@@ -91,8 +92,8 @@ def listening(pids: set[int]) -> list[tuple[int, str]]:
 
 
 def test_conditions_are_drawn_from_their_index(tmp_path):
-    campaign = load_campaign(small(tmp_path, samples=50))
-    again = load_campaign(small(tmp_path, samples=5))
+    campaign = load_study(small(tmp_path, samples=50))
+    again = load_study(small(tmp_path, samples=5))
     for i in range(5):
         assert campaign.condition(i) == again.condition(i)
     values = [campaign.condition(i) for i in range(50)]
@@ -105,18 +106,20 @@ def test_conditions_are_drawn_from_their_index(tmp_path):
     np.testing.assert_allclose(np.linalg.norm(directions, axis=1), 1.0, atol=1e-12)
     np.testing.assert_array_equal(directions[:, 1], 0.0)  # in the X-Z plane
     assert campaign.condition(3) != campaign.condition(4)
-    tasks = again.tasks()
-    assert [(t["condition"], t["controller"]) for t in tasks[:3]] == [
+    runs = list(again.runs())
+    assert [(r.condition, r.controller) for r in runs[:3]] == [
         (0, "fine_motion_sampled_sliding"),
         (0, "computed_torque"),
         (1, "fine_motion_sampled_sliding"),
     ]
-    assert len(tasks) == 10
+    assert len(runs) == 10
+    assert runs[2].values == again.condition(1)
+    assert runs[2].scenario["truth"]["link_scales"] == again.condition(1)["truth.link_scales"]
 
 
 def test_shipped_campaign_is_the_papers_claim():
-    campaign = load_campaign("paper_claim")
-    assert set(list_campaigns()) >= {"paper_claim"}
+    campaign = load_study("paper_claim")
+    assert set(list_studies("campaign")) >= {"paper_claim", "paper_claim_continuous"}
     assert campaign.samples >= 1000
     assert set(campaign.controllers) == {
         "fine_motion_sliding",
@@ -136,8 +139,8 @@ def test_shipped_campaign_is_the_papers_claim():
 
 
 def test_continuous_campaign_draws_the_same_conditions_without_a_period():
-    sampled, continuous = load_campaign("paper_claim"), load_campaign("paper_claim_continuous")
-    assert continuous.scenario["control_period"] == "continuous"
+    sampled, continuous = load_study("paper_claim"), load_study("paper_claim_continuous")
+    assert continuous.scenario.section("")["control_period"] is None
     assert set(continuous.controllers) == {"fine_motion_sliding", "fine_motion_baumgarte"}
     for i in (0, 1, 517, 999):
         drawn = sampled.condition(i)
@@ -148,16 +151,26 @@ def test_continuous_campaign_draws_the_same_conditions_without_a_period():
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"samples": 0}, "'samples' must be an integer >= 1, got 0"),
+        ({"samples": 0}, "'samples' must be an integer from 1 to 20000, got 0"),
+        ({"samples": 10**9}, "'samples' must be an integer from 1 to 20000"),
         ({"scenario": "nowhere"}, "scenario 'nowhere' is neither a shipped scenario"),
-        ({"speed": 3}, "unknown key 'speed'; allowed:"),
+        ({"speed": 3}, "unknown key 'speed' in top level; allowed:"),
         ({"grid": {}}, r"unknown section \[grid\]"),
+        ({"name": "../x"}, r"'name' must be a plain folder name .* got '\.\./x'"),
+        ({"name": "a/b"}, r"'name' must be a plain folder name"),
+        ({"name": "/tmp/x"}, r"'name' must be a plain folder name"),
+        ({"name": "x\0y"}, r"'name' must be a plain folder name"),
+        ({"name": ".."}, r"'name' must be a plain folder name"),
         ({"vary": {"truth.mass_scale": {"uniform": [1.2, 0.8]}}}, "uniform needs"),
         ({"vary": {"truth.mass_scale": {"gamma": [1, 2]}}}, "needs exactly one of uniform"),
         ({"vary": {"truth.mass_scale": 1.0}}, "must be a table such as"),
         ({"vary": {"truth.mass_scal": {"uniform": [0.8, 1.2]}}}, "unknown key 'mass_scal'"),
         ({"vary": {"push.direction": {"direction": [[1, 0, 0], [1, 0, 0]]}}}, "orthonormal"),
         ({"controllers": {"x": {"controller": "pid"}}}, r"\[controllers.x\] needs controller"),
+        (
+            {"vary": {"truth.mass_scale": {"uniform": [0.8, 1.2], "size": 10**6}}},
+            "size must be 'links' or an integer 1..1000",
+        ),
     ],
 )
 def test_campaign_errors_name_the_key_and_the_options(change, message):
@@ -166,10 +179,11 @@ def test_campaign_errors_name_the_key_and_the_options(change, message):
         "scenario": "paper_mirror",
         "samples": 3,
         "controllers": {"ct": {"controller": "computed_torque"}},
+        "vary": {"truth.mass_scale": {"uniform": [0.8, 1.2]}},
         **change,
     }
     with pytest.raises(fm.ConfigError, match=message):
-        parse_campaign(data)
+        parse_study(data)
 
 
 def test_wilson_interval():
@@ -185,18 +199,18 @@ def test_wilson_interval():
 
 @pytest.mark.slow
 def test_same_table_through_every_executor_with_loopback_only(tmp_path):
-    campaign = load_campaign(small(tmp_path, samples=3))
+    campaign = load_study(small(tmp_path, samples=3))
     before = {p.pid for p in our_processes()}
     scratch_before = scratch_dirs()
-    local = run_campaign(campaign, executor="local", max_workers=2, progress=False).table
-    with _executor("dask", 2) as pool:
+    local = run_study(campaign, executor="local", max_workers=2, progress=False).table
+    with open_executor("dask", 2) as pool:
         pids = {os.getpid()} | {p.pid for p in our_processes()}
         sockets = listening(pids)
-        dask = run_campaign(campaign, executor=pool, progress=False).table
+        dask = run_study(campaign, executor=pool, progress=False).table
     assert sockets, "the Dask cluster listens somewhere"
     assert {ip for _, ip in sockets} == {"127.0.0.1"}
     with cf.ThreadPoolExecutor(max_workers=2) as threads:
-        plain = run_campaign(campaign, executor=threads, progress=False).table
+        plain = run_study(campaign, executor=threads, progress=False).table
     # An existing cluster, reached by its address as a user's would be.
     with (
         tempfile.TemporaryDirectory() as scratch,
@@ -210,7 +224,7 @@ def test_same_table_through_every_executor_with_loopback_only(tmp_path):
     ):
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
-        remote = run_campaign(campaign, executor=address, progress=False).table
+        remote = run_study(campaign, executor=address, progress=False).table
     pd.testing.assert_frame_equal(local, dask)
     pd.testing.assert_frame_equal(local, remote)
     pd.testing.assert_frame_equal(local, plain)
@@ -229,10 +243,10 @@ def test_same_table_through_every_executor_with_loopback_only(tmp_path):
 
 @pytest.mark.slow
 def test_the_local_pool_opens_no_port_and_leaves_no_worker(tmp_path):
-    campaign = load_campaign(small(tmp_path, samples=2))
+    campaign = load_study(small(tmp_path, samples=2))
     before = {p.pid for p in our_processes()}
-    with _executor("local", 2) as pool:
-        result = run_campaign(campaign, executor=pool, progress=False)
+    with open_executor("local", 2) as pool:
+        result = run_study(campaign, executor=pool, progress=False)
         workers = {p.pid for p in our_processes()} - before
         assert len(workers) == 2
         assert listening(workers | {os.getpid()}) == []
@@ -243,34 +257,49 @@ def test_the_local_pool_opens_no_port_and_leaves_no_worker(tmp_path):
 
 def test_a_failing_or_diverging_condition_is_a_row(tmp_path):
     extra = (
-        '"gains.Kd" = { choice = [[50.0, 10.0], [50.0, 10.0, 3.0]] }\n'
+        '"gains.Kd" = { choice = [[50.0, 10.0, 3.0], [50.0, 10.0]] }\n'
         '"gains.poles" = { choice = [[-240.0, -250.0], [-1e9, -1.1e9]] }'
     )
-    campaign = load_campaign(small(tmp_path, samples=8, extra=extra))
+    campaign = load_study(small(tmp_path, samples=8, extra=extra))
+    assert len(campaign.condition(0)["gains.Kd"]) == 2  # condition 0 is checked at load
     with cf.ThreadPoolExecutor(max_workers=2) as threads:
-        result = run_campaign(campaign, executor=threads, progress=False)
+        result = run_study(campaign, executor=threads, progress=False)
     table = result.table
     assert len(table) == 16
+    wrong_size = 0
     for i in range(8):
         values = campaign.condition(i)
         rows = table[table["condition"] == i].set_index("controller")
         fine, ct = rows.loc["fine_motion_sampled_sliding"], rows.loc["computed_torque"]
         if len(values["gains.Kd"]) == 3:
+            wrong_size += 1
             assert fine["status"] == "error"
-            assert "Kd" in fine["message"]
+            assert "'Kd' has 3 entries; planar_2dof needs 2" in fine["message"]
             assert not fine["success"]
+            assert ct["status"] == "error"  # the scenario itself does not fit the arm
         else:
             assert fine["status"] == "completed"
-        if values["gains.poles"][0] < -1e6:
-            assert ct["status"] == "diverged"
-            assert "diverged" in ct["message"]
-        else:
-            assert ct["status"] in ("completed", "error")
-    assert (table["status"] == "error").any()
+            if values["gains.poles"][0] < -1e6:
+                assert ct["status"] == "diverged"
+                assert "diverged" in ct["message"]
+                assert not ct["success"]
+                assert "did not complete (diverged)" in ct["reason"]
+            else:
+                assert ct["status"] == "completed"
+    assert wrong_size >= 1
     assert (table["status"] == "diverged").any()
     assert (table["status"] == "completed").any()
     rates = result.success_rates().set_index("controller")
-    assert rates.loc["computed_torque", "diverged"] == int((table["status"] == "diverged").sum())
+    assert rates.loc["computed_torque", "diverged"] == int(
+        ((table["status"] == "diverged") & (table["controller"] == "computed_torque")).sum()
+    )
+    assert rates.loc["fine_motion_sampled_sliding", "errors"] == wrong_size
+    assert rates.loc["computed_torque", "not_completed"] == int(
+        (table.loc[table["controller"] == "computed_torque", "status"] != "completed").sum()
+    )
+    bad = small(tmp_path, samples=8, extra='"gains.Kd" = { choice = [[50.0, 10.0, 3.0]] }')
+    with pytest.raises(fm.ConfigError, match="'Kd' has 3 entries; planar_2dof needs 2"):
+        load_study(bad)
 
 
 @pytest.mark.slow
@@ -310,9 +339,12 @@ def test_interrupted_campaign_resumes_to_the_same_table(tmp_path):
 
 
 def test_unknown_executor_lists_the_options(tmp_path):
-    campaign = load_campaign(small(tmp_path, samples=1))
-    with pytest.raises(fm.ConfigError, match=r"executor must be one of \('local', 'dask'\)"):
-        run_campaign(campaign, executor="cloud", progress=False)
+    campaign = load_study(small(tmp_path, samples=1))
+    with pytest.raises(
+        fm.ConfigError,
+        match=r"executor must be one of \('local', 'serial', 'dask'\), an address tcp://host:port",
+    ):
+        run_study(campaign, executor="cloud", progress=False)
 
 
 @pytest.mark.slow
@@ -330,3 +362,219 @@ def test_campaign_benchmark_reports_every_executor_and_worker_count(capsys):
         / out["rates"]["local/1"]["conditions_per_minute"]
     )
     assert "dask_over_local_2_workers" in out
+
+
+# ---------------------------------------------------------------- the verdict and the journal
+
+
+BROKEN = """
+name = "broken_campaign"
+scenario = "paper_mirror"
+samples = 3
+seed = 1
+settle_time = 0.1
+
+[set]
+duration = 0.3
+dt = 1e-3
+
+[vary]
+"truth.payload_mass" = { uniform = [0.0, 0.3] }
+
+[controllers.good]
+controller = "fine_motion"
+
+[controllers.diverging]
+controller = "computed_torque"
+set = { "gains.poles" = [-1e9, -1.1e9] }
+
+[controllers.indefinite]
+controller = "fine_motion"
+set = { "gains.Gamma" = 2e4, "stabilizer.kind" = "sliding_mode" }
+
+[controllers.unsettled]
+controller = "fine_motion"
+set = { settle_time = 1.0 }
+"""
+
+
+def test_a_campaign_says_no_for_a_diverged_an_indefinite_and_an_unmeasured_run(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text(BROKEN)
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "--quiet", "--workers", "2",
+                 "--format", "csv", "--no-figures"]) == 0  # fmt: skip
+    table = pd.read_csv(out / "results.csv")
+    by = table.set_index(["condition", "controller"])
+    for i in range(3):
+        assert by.loc[(i, "good"), "success"]
+        assert by.loc[(i, "diverging"), "status"] == "diverged"
+        assert by.loc[(i, "indefinite"), "status"] == "indefinite_model"
+        unmeasured = by.loc[(i, "unsettled")]
+        assert unmeasured["status"] == "completed"
+        assert math.isnan(unmeasured["band_error_m"])
+        assert "band error after 1 s not measured" in unmeasured["reason"]
+    assert table.loc[table["controller"] != "good", "success"].sum() == 0
+    report = (out / "report.md").read_text()
+    assert "| good | 3 | 3 | 1.000 |" in report
+    assert "| diverging | 3 | 0 | 0.000 | [0.000, 0.561] | 0 | 3 | 3 | 0 |" in report
+    assert "| indefinite | 3 | 0 | 0.000 | [0.000, 0.561] | 0 | 3 | 0 | 0 |" in report
+    assert "| unsettled | 3 | 0 | 0.000 |" in report
+    journal = (out / "rows.jsonl").read_text()
+    assert "NaN" not in journal
+    assert '"band_error_m": null' in journal
+
+
+def test_a_stale_or_foreign_journal_is_refused(tmp_path, capsys):
+    path = small(tmp_path, samples=2)
+    out = tmp_path / "out"
+    args = ["campaign", str(path), "--out", str(out), "--quiet", "--no-figures", "--format", "csv"]
+    assert main([*args, "--executor", "serial"]) == 0
+    rows = (out / "rows.jsonl").read_text().splitlines()
+    assert len(rows) == 1 + 4  # the header and the rows
+    # The same study with another [set]: not the same question.
+    path.write_text(path.read_text().replace("duration = 0.4", "duration = 0.6"))
+    assert main([*args, "--executor", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert "written by another definition" in err
+    assert "--restart" in err
+    # --restart discards it and runs again.
+    assert main([*args, "--executor", "serial", "--restart"]) == 0
+    assert pd.read_csv(out / "results.csv")["duration_s"].max() == pytest.approx(0.6)
+    # A hand-written journal that claims success for nothing that was run.
+    forged = tmp_path / "forged"
+    forged.mkdir()
+    (forged / "rows.jsonl").write_text(
+        '{"condition": 0, "controller": "computed_torque", "success": true}\n'
+    )
+    with pytest.raises(fm.JournalMismatchError, match="has no finemotion header"):
+        run_study(load_study(path), executor="serial", out=forged, progress=False)
+    # Another shipped campaign into paper_claim's folder.
+    claim = tmp_path / "claim"
+    run_study(load_study("paper_claim").with_samples(1), executor="serial", out=claim,
+              progress=False)  # fmt: skip
+    with pytest.raises(fm.JournalMismatchError, match="study 'paper_claim'"):
+        run_study(load_study("paper_claim_continuous").with_samples(1), executor="serial",
+                  out=claim, progress=False)  # fmt: skip
+
+
+def test_a_torn_last_line_is_repaired_and_its_run_runs_again(tmp_path):
+    campaign = load_study(small(tmp_path, samples=2))
+    out = tmp_path / "out"
+    whole = run_study(campaign, executor="serial", out=out, progress=False)
+    journal = out / "rows.jsonl"
+    lines = journal.read_text().splitlines(keepends=True)
+    journal.write_text("".join(lines[:-1]) + lines[-1][: len(lines[-1]) // 2])  # cut mid-row
+    again = run_study(campaign, executor="serial", out=out, progress=False)
+    assert again.rows == whole.rows
+    repaired = journal.read_text().splitlines()
+    assert len(repaired) == len(lines)
+    assert all(json.loads(line) for line in repaired)
+    damaged = journal.read_text().replace('"controller"', '"contr', 1)
+    journal.write_text(damaged)
+    with pytest.raises(fm.JournalMismatchError, match="line 2 of the journal is damaged"):
+        run_study(campaign, executor="serial", out=out, progress=False)
+
+
+def test_campaign_names_that_are_not_folder_names_are_refused(tmp_path):
+    for name in ("../x", "/abs/x", "a/b", "a\\\\b", "..", ".hidden", "x\\u0000y"):
+        path = tmp_path / "c.toml"
+        path.write_text(small(tmp_path).read_text().replace('name = "small"', f'name = "{name}"'))
+        with pytest.raises(fm.ConfigError, match="'name' must be a plain folder name"):
+            load_study(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml", "small.toml"]
+
+
+SCRIPT = """
+from finemotion.studies import load_study, run_study
+
+campaign = load_study({path!r})
+result = run_study(campaign, executor="local", max_workers=2, progress=False)
+print(result.rates())
+"""
+
+
+@pytest.mark.slow
+def test_a_campaign_whose_pool_loses_its_workers_raises(tmp_path):
+    # The docs' example pasted into a file without the __main__ guard: every spawned worker
+    # imports the script, which starts a pool of its own, and dies.
+    script = tmp_path / "study.py"
+    script.write_text(SCRIPT.format(path=str(small(tmp_path, samples=2))))
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
+    assert done.returncode != 0
+    assert "ExecutorError: the executor lost 4 of 4 runs: BrokenProcessPool" in done.stderr
+    assert 'if __name__ == "__main__":' in done.stderr
+    assert "rates" not in done.stdout
+
+
+@pytest.mark.slow
+def test_a_short_continuous_campaign_holds_the_papers_claim(tmp_path):
+    # The first 3 conditions of paper_claim_continuous, with every controller.
+    shipped = load_study("paper_claim_continuous")
+    data = {
+        "name": "short_continuous",
+        "scenario": "paper_mirror",
+        "samples": 3,
+        "seed": shipped.seed,
+        "settle_time": shipped.settle_time,
+        "set": {
+            "duration": 2.0,
+            "dt": 2.5e-4,
+            "control_period": "continuous",
+            "truth.mass_scale": 1.0,
+            "truth.inertia_scale": 1.0,
+            "start.offset": [0.0, 0.0],
+            "start.along": -0.1,
+        },
+        "vary": {d.key: d.spec() for d in shipped.vary},
+        "controllers": {
+            **{
+                f"fine_motion_{name}": {
+                    "controller": "fine_motion",
+                    "set": {"stabilizer.kind": kind},
+                }
+                for name, kind in (
+                    ("sliding", "sliding_mode"),
+                    ("baumgarte", "baumgarte"),
+                    ("sampled_sliding", "sampled_sliding_mode"),
+                )
+            },
+            "slotine_li": {"controller": "slotine_li"},
+            "computed_torque": {"controller": "computed_torque"},
+        },
+    }
+    campaign = parse_study(data)
+    for i in range(3):
+        assert campaign.condition(i) == shipped.condition(i)
+    result = run_study(campaign, executor="local", max_workers=2, progress=False)
+    table = result.table.set_index(["condition", "controller"])
+    rates = {r["controller"]: r for r in result.rates()}
+    # The paper's claim under continuous control: sliding mode in every condition ...
+    assert rates["fine_motion_sliding"]["successes"] == 3
+    assert (table.xs("fine_motion_sliding", level="controller")["band_error_m"] < 1e-3).all()
+    # ... Baumgarte not (the shipped campaign: 2 of 1000), the baselines touch the mirror.
+    assert rates["fine_motion_baumgarte"]["successes"] == 0
+    assert rates["slotine_li"]["contacts"] == 3
+    assert set(table["status"]) == {"completed"}
+    # Fine motion's rows equal those of the shipped campaign's first conditions.
+    shipped_rows = run_study(shipped.with_samples(1), executor="serial", progress=False).rows
+    for row in shipped_rows:
+        mine = table.loc[(row["condition"], row["controller"])]
+        assert mine["success"] == row["success"]
+        assert mine["band_error_m"] == pytest.approx(row["band_error_m"], rel=1e-12)
+
+
+@pytest.mark.slow
+def test_an_unreachable_dask_address_is_a_clear_error(tmp_path, capsys):
+    campaign = load_study(small(tmp_path, samples=1))
+    started = time.monotonic()
+    with pytest.raises(
+        fm.ExecutorError, match=r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9"
+    ):
+        run_study(campaign, executor="tcp://127.0.0.1:9", progress=False)
+    assert time.monotonic() - started < 30  # within the 5 s connect timeout and its retries
+    args = ["campaign", str(small(tmp_path, samples=1)), "--executor", "tcp://127.0.0.1:9"]
+    assert main([*args, "--out", str(tmp_path / "out"), "--quiet", "--no-figures"]) == 2
+    assert "start one (dask scheduler) or use --executor local" in capsys.readouterr().err

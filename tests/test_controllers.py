@@ -4,20 +4,52 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import smallest_pseudo_inertia_eigenvalue
+from helpers import smallest_pseudo_inertia_eigenvalue, task_of
 
 import finemotion as fm
-from finemotion._scenarios import task_for
 
 
 @pytest.fixture(scope="module")
 def paper_task():
-    return task_for("paper_arm", duration=1.0)
+    return task_of("paper_study", duration=1.0)
 
 
 @pytest.fixture(scope="module")
 def panda_task():
-    return task_for("panda", duration=1.0)
+    return task_of("panda_pillar_nozzle", duration=1.0)
+
+
+class LinePath(fm.CartesianPath):
+    """A straight path with a smooth speed-up (for the line where two planes meet)."""
+
+    def __init__(self, start, direction, speed, ramp_time):
+        self.start, self.direction = np.asarray(start, float), np.asarray(direction, float)
+        self.law = fm.RampedSpeed(speed, ramp_time)
+
+    @property
+    def duration(self):
+        return None
+
+    def evaluate(self, t):
+        s, sd, sdd, sddd = self.law.evaluate(t)
+        d = self.direction
+        return fm.PathSample(x=self.start + s * d, xd=sd * d, xdd=sdd * d, xddd=sddd * d)
+
+
+@pytest.fixture(scope="module")
+def panda_line_task(panda):
+    """The Panda's tool on the line where two planes meet, 1 cm from both (m = 2)."""
+    q_ref = panda.reference_configuration
+    x0 = panda.tool_position(q_ref)
+    delta = 0.01
+    line = fm.IntersectionSurface(
+        fm.PlaneSurface(x0 - [0.0, 0.0, delta], [0.0, 0.0, 1.0]),
+        fm.PlaneSurface(x0 - [0.0, delta, 0.0], [0.0, 1.0, 0.0]),
+    )
+    constraint = fm.Constraint(panda, line, delta)
+    path = LinePath(x0, [1.0, 0.0, 0.0], speed=0.05, ramp_time=0.3)
+    trajectory = fm.plan_on_surface(constraint, path, duration=1.0, q_guess=q_ref)
+    return type("Task", (), {"robot": panda, "constraint": constraint, "trajectory": trajectory})
 
 
 def fine_motion(task, belief=None, **overrides):
@@ -50,9 +82,10 @@ def near_trajectory(task, rng, t=0.4):
     return t, q, s.v + 0.05 * rng.standard_normal(task.robot.nv)
 
 
-@pytest.mark.parametrize("which", ["paper", "panda"])
-def test_fine_motion_step_is_the_papers_law(which, paper_task, panda_task, rng):
-    task = paper_task if which == "paper" else panda_task
+@pytest.mark.parametrize("which", ["paper", "panda", "panda_line"])
+def test_fine_motion_step_is_the_papers_law(which, paper_task, panda_task, panda_line_task, rng):
+    task = {"paper": paper_task, "panda": panda_task, "panda_line": panda_line_task}[which]
+    assert task.constraint.dim == (2 if which == "panda_line" else 1)
     controller = fine_motion(task, Gamma=0.7)
     belief = controller.model
     c = fm.Constraint(
@@ -96,6 +129,46 @@ def test_fine_motion_step_is_the_papers_law(which, paper_task, panda_task, rng):
         np.testing.assert_allclose(command.u_cs, expected_u, atol=1e-12)
         assert command.condition_number == pytest.approx(c.condition_number(q))
         assert q2 == list(controller.constraint.q2_indices)
+
+
+@pytest.mark.slow
+def test_two_constraints_hold_the_tool_on_the_line_in_closed_loop(panda_line_task):
+    task = panda_line_task
+    controller = fine_motion(
+        task,
+        Kd=10.0,
+        Gamma=0.05,
+        stabilizer=fm.SampledSlidingModeStabilizer(10.0, 50.0, 10.0, 1e-3),
+    )
+    q0 = task.constraint.project(
+        task.robot.integrate(task.trajectory.evaluate(0.0).q, np.full(7, 0.01))
+    )
+    result = fm.simulate(
+        fm.FreePlant(task.robot), controller, duration=1.0, dt=1e-3, q0=q0, control_period=1e-3
+    )
+    assert result.status == "completed"
+    assert result.phi.shape == (1001, 2)  # both planes measured
+    # Measured: max |phi| 2.2e-6 and 1.3e-7 m; the bounds are about twice the larger.
+    assert np.abs(result.phi).max() < 5e-6
+    outcome = result.outcome(settle_time=0.0)
+    assert outcome.success, outcome.reason
+    start, end = (np.linalg.norm(result.cartesian_error[k]) for k in (0, -1))
+    assert end < 0.35 * start  # measured 0.16
+
+
+def test_gains_and_offsets_given_as_arrays_stay_the_callers(paper_task, ur5):
+    Kd = np.array([50.0, 10.0])
+    controller = fine_motion(paper_task, Kd=Kd)
+    assert Kd.flags.writeable
+    Kd[0] = 1.0  # the caller may change it; the controller keeps what it was given
+    assert controller.config.Kd[0] == 50.0
+    assert not controller.config.Kd.flags.writeable
+    offset = np.array([0.0, 0.0, 0.1])
+    arm = fm.Robot.from_example("ur5", tool_offset=offset)
+    assert offset.flags.writeable
+    offset[2] = 5.0
+    np.testing.assert_array_equal(arm.tool_offset, [0.0, 0.0, 0.1])
+    assert not arm.tool_offset.flags.writeable
 
 
 def test_initial_multiplier_mode_uses_the_fixed_guess(paper_task, rng):

@@ -31,8 +31,8 @@ def test_every_public_name_has_a_docstring_and_an_api_entry():
 
 
 @pytest.mark.slow
-def test_site_builds_strict_and_offline(tmp_path, quick_reproduction):
-    results, _ = quick_reproduction
+def test_site_builds_strict_and_offline(tmp_path, reproduction):
+    results, _ = reproduction
     site_src = tmp_path / "src"
     shutil.copytree(REPO / "docs", site_src / "docs", symlinks=False)
     shutil.copy(REPO / "mkdocs.yml", site_src / "mkdocs.yml")
@@ -78,19 +78,22 @@ def test_identification_example_runs_and_says_what_it_prints():
 
 
 @pytest.mark.slow
-def test_campaign_example_runs(tmp_path, monkeypatch):
-    """The campaigns page's example, executed; its table is the first conditions' table."""
+def test_campaign_example_runs_as_a_script(tmp_path):
+    """The campaigns page's example, saved as a file and run: its pool needs the guard."""
     page = (REPO / "docs" / "concepts" / "campaigns.md").read_text()
     code = page.split("```python\n", 1)[1].split("```", 1)[0]
-    monkeypatch.chdir(tmp_path)
-    namespace: dict = {}
-    exec(compile(code, "campaigns.md", "exec"), namespace)
-    table = namespace["table"]
-    assert len(table) == 20 * 5
-    assert (tmp_path / "results" / "paper_claim" / "rows.jsonl").is_file()
-    assert (tmp_path / "results" / "paper_claim" / "results.parquet").is_file()
-    rates = namespace["result"].success_rates().set_index("controller")["rate"]
-    # The page's table of the full campaign: the sampled-control stabilizer never fails,
-    # Slotine-Li always touches.
-    assert rates["fine_motion_sampled_sliding"] == 1.0
-    assert rates["slotine_li"] == 0.0
+    (tmp_path / "example.py").write_text(code)
+    done = subprocess.run(
+        [sys.executable, "example.py"], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "results" / "paper_claim_4"
+    assert (out / "rows.jsonl").is_file()
+    assert (out / "results.parquet").is_file()
+    assert (out / "report.md").is_file()
+    lines = done.stdout.splitlines()
+    # The full campaign's table: the sampled-control stabilizer never fails, Slotine-Li
+    # always touches; so do the first four conditions.
+    assert "fine_motion_sampled_sliding 4 / 4" in lines
+    assert "slotine_li 0 / 4" in lines
+    assert len(lines) == 5

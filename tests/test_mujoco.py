@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import json
 import os
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import PAPER_URDF, random_state
+from helpers import PAPER_URDF, controller_of, random_state, setup_of
 
 import finemotion as fm
-from finemotion import reproduce as rp
 
 
 def relative(a: np.ndarray, b: np.ndarray) -> float:
@@ -84,7 +82,7 @@ def test_continuous_joints_map_cos_sin_to_angles(tmp_path, rng):
         assert relative(
             mj.acceleration(0.0, q, v, tau)[0], free.acceleration(0.0, q, v, tau)[0]
         ) < (1e-12)
-        q1, _ = mj.advance(0.0, q, v, tau, 1e-3)
+        q1 = mj.advance(0.0, q, v, tau, 1e-3).q
         assert q1.shape == (4,)
         np.testing.assert_allclose(q1[0::2] ** 2 + q1[1::2] ** 2, 1.0, atol=1e-14)
 
@@ -142,31 +140,25 @@ def test_external_force_gives_the_accelerations_of_the_free_plant(panda, rng):
     np.testing.assert_allclose(seen[0][1], panda.tool_velocity(q, v), atol=1e-12)
 
 
-def paper_setup(**changes):
-    s = rp.PaperScenario(**{"duration": 1.0, **changes})
-    return s, rp._setup(json.dumps(s.to_dict(), sort_keys=True))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("controller", "period"),
     [("fine_motion_sliding", None), ("fine_motion_sampled_sliding", 1e-3)],
 )
 def test_closed_loop_fine_motion_matches_the_pinocchio_plant(controller, period):
-    s, setup = paper_setup(control_period=period)
+    changes = {"duration": 1.0, "control_period": period or "continuous"}
     runs = {}
-    for name, plant in (
-        ("pinocchio", fm.FreePlant(setup.true_arm)),
-        ("mujoco", fm.MujocoPlant(setup.true_arm)),
-    ):
+    for name in ("pinocchio", "mujoco"):
+        scenario, setup, law = controller_of(controller, plant=name, **changes)
+        plant = fm.studies.build_plant(scenario, setup)
+        assert isinstance(plant, fm.MujocoPlant if name == "mujoco" else fm.FreePlant)
         runs[name] = fm.simulate(
-            plant,
-            rp._controller(controller, s, setup),
-            duration=s.duration,
-            dt=s.dt,
+            plant if name == "pinocchio" else fm.MujocoPlant(setup.true_arm),
+            law,
+            duration=1.0,
+            dt=scenario.section("")["dt"],
             q0=setup.q0,
             control_period=period,
-            task=setup.constraint,
         )
     a, b = runs["pinocchio"], runs["mujoco"]
     assert a.completed
@@ -179,15 +171,15 @@ def test_closed_loop_fine_motion_matches_the_pinocchio_plant(controller, period)
 
 @pytest.mark.slow
 def test_mirror_obstacle_stops_the_baseline_and_records_the_force():
-    s, setup = paper_setup(duration=0.5)
-    mirror = fm.PlaneSurface([s.mirror_x, 0.0, 0.0], [-1.0, 0.0, 0.0])
-    kwargs = {"duration": s.duration, "dt": s.dt, "q0": setup.q0, "task": setup.constraint}
+    scenario, setup, _ = controller_of("slotine_li", duration=0.5)
+    mirror = fm.PlaneSurface([1.2, 0.0, 0.0], [-1.0, 0.0, 0.0])
+    kwargs = {"duration": 0.5, "dt": scenario.section("")["dt"], "q0": setup.q0}
     free = fm.simulate(
-        fm.FreePlant(setup.true_arm), rp._controller("slotine_li", s, setup), **kwargs
+        fm.FreePlant(setup.true_arm), controller_of("slotine_li", duration=0.5)[2], **kwargs
     )
     hit = fm.simulate(
         fm.MujocoPlant(setup.true_arm, obstacle=mirror),
-        rp._controller("slotine_li", s, setup),
+        controller_of("slotine_li", duration=0.5)[2],
         **kwargs,
     )
     assert hit.completed
@@ -232,8 +224,8 @@ def test_diverging_run_ends_with_its_status_and_leaves_no_log_file(paper, tmp_pa
     plant = fm.MujocoPlant(paper)
     with pytest.raises(fm.SimulationDivergedError, match="mjWARN_BADQACC"):
         plant.advance(0.0, np.array([0.1, 0.2]), np.zeros(2), np.array([1e300, 0.0]), 1e-3)
-    _, setup = paper_setup(duration=0.2)
-    wild = fm.ComputedTorqueController(setup.belief, setup.trajectory, poles=(-1e9, -1.1e9))
+    setup = setup_of(duration=0.2)
+    wild = fm.ComputedTorqueController(setup.model, setup.trajectory, poles=(-1e9, -1.1e9))
     r = fm.simulate(
         fm.MujocoPlant(setup.true_arm),
         wild,
@@ -241,7 +233,6 @@ def test_diverging_run_ends_with_its_status_and_leaves_no_log_file(paper, tmp_pa
         dt=1e-3,
         q0=setup.q0,
         control_period=1e-3,
-        task=setup.constraint,
     )
     assert r.status == "diverged"
     assert "MuJoCo reported" in r.message

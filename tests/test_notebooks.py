@@ -32,10 +32,12 @@ def test_notebook_runs(path, tmp_path):
     ).execute()
     text = "\n".join(_text(c) for c in nb.cells if c.cell_type == "code")
     if path.name.startswith("01_"):
-        assert "fine_motion_sliding: no contact" in text
-        assert "computed_torque: contact at" in text
-        assert "slotine_li: contact at" in text
-        assert "sampled sliding mode, 1 kHz: no contact" in text
+        assert "fine_motion_sliding: success" in text
+        assert "computed_torque: fail: the tool touched the object at" in text
+        assert "slotine_li: fail: the tool touched the object at" in text
+        assert "paper sliding mode, 1 kHz: fail: band error" in text
+        assert "sampled sliding mode, 1 kHz: success" in text
+        assert "fine_motion_sliding  MuJoCo    no contact" in text
         assert (tmp_path / "paper_animation.html").stat().st_size > 500_000
         html_outputs = [
             out
@@ -46,21 +48,18 @@ def test_notebook_runs(path, tmp_path):
         ]
         assert any("<iframe srcdoc=" in out["data"]["text/html"] for out in html_outputs)
     if path.name.startswith("02_"):
-        assert "fine_motion      no contact" in text
+        assert "fine_motion      success" in text
+        assert "panda fine_motion      success" in text
         assert (tmp_path / "ur5_dome.html").is_file()
     if path.name.startswith("03_"):
-        fine = float(text.split("fine_motion     max |phi| ")[1].split(" mm")[0])
-        assert fine < 5.0  # within the 5 mm clearance
-        assert "computed_torque max |phi|" in text
+        assert "fine_motion     success" in text
         assert (tmp_path / "wavy_panel.html").is_file()
-    if path.name.startswith("02_"):
-        fine = float(text.split("panda fine_motion      max |phi| ")[1].split(" mm")[0])
-        assert fine < 10.0
     if path.name.startswith("04_"):
         line = next(x for x in text.splitlines() if x.startswith("t = 20.0 s"))
         mass = float(line.split("payload mass ")[1].split(" kg")[0])
         com = float(line.split("centre of mass ")[1].split(" m")[0])
         assert mass == pytest.approx(0.5, abs=0.01)
         assert com == pytest.approx(0.83, abs=0.01)
-        assert "fine_motion (learned guess)  max |phi|" in text
+        assert "fine_motion (learned guess)  success" in text
+        assert "computed_torque              fail: the tool touched the object" in text
         assert (tmp_path / "unknown_tool.html").is_file()

@@ -9,17 +9,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from helpers import study
 
+import finemotion as fm
 from finemotion import paper_arm, plot
-from finemotion.reproduce import PaperScenario, run_paper_case
 
 
 @pytest.fixture(scope="module")
 def runs():
-    scenario = PaperScenario(duration=0.3, dt=1e-3).to_dict()
+    paper = study("paper_study", duration=0.3, dt=1e-3)
     return {
-        "fine_motion_baumgarte": run_paper_case(scenario, "fine_motion_baumgarte"),
-        "slotine_li": run_paper_case(scenario, "slotine_li"),
+        "fine_motion_baumgarte": fm.studies.run_one(paper, "fine_motion_baumgarte"),
+        "slotine_li": fm.studies.run_one(paper, "slotine_li"),
     }
 
 

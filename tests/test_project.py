@@ -31,23 +31,24 @@ def test_readme_gives_exactly_two_setup_commands():
     assert section.count("```bash") == 2
 
 
-def test_ci_runs_the_readme_test_command_in_a_fresh_venv():
+def test_ci_runs_both_readme_commands_each_in_a_fresh_venv():
     script = (REPO / ".ci" / "run").read_text()
-    assert "test-command" in script
+    assert "main_command=$(readme_block main-command)" in script
+    assert "test_command=$(readme_block test-command)" in script
+    assert script.index("fresh_venv .ci-main-venv") < script.index("fresh_venv .ci-venv")
     assert "python3 -m venv" in script
     assert "-eq 5" in script
-    extracted = subprocess.run(
-        [
-            "awk",
-            "/<!-- test-command -->/{found=1; next} found && /^```bash/{grab=1; next} "
-            "grab && /^```/{exit} grab{print}",
-            str(REPO / "README.md"),
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.strip()
-    assert extracted == _block_after("test-command")[0]
+    assert "results/summary.json" in script
+    # The script's own awk program finds the README's two blocks.
+    program = re.search(r"awk -v marker=\"<!-- \$1 -->\" '(.*?)' README.md", script).group(1)
+    for marker in ("main-command", "test-command"):
+        extracted = subprocess.run(
+            ["awk", "-v", f"marker=<!-- {marker} -->", program, str(REPO / "README.md")],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        assert extracted == _block_after(marker)[0]
 
 
 def test_paper_urdf_is_the_packaged_one():
@@ -126,22 +127,44 @@ def test_importing_starts_nothing_and_reads_no_environment():
     code = (
         "import os, sys, socket\n"
         "seen = []\n"
+        "def ours(depth):\n"
+        "    return '/finemotion/' in sys._getframe(depth).f_code.co_filename\n"
         "class Env(dict):\n"
         "    def __getitem__(self, k):\n"
-        "        seen.append(k); return super().__getitem__(k)\n"
+        "        seen.append(k) if ours(2) else None\n"
+        "        return super().__getitem__(k)\n"
         "    def get(self, k, d=None):\n"
-        "        seen.append(k); return super().get(k, d)\n"
+        "        seen.append(k) if ours(2) else None\n"
+        "        return super().get(k, d)\n"
+        "    def __contains__(self, k):\n"
+        "        seen.append(k) if ours(2) else None\n"
+        "        return super().__contains__(k)\n"
+        "os.environ = Env(os.environ)\n"
+        "real_getenv = os.getenv\n"
+        "def getenv(k, d=None):\n"
+        "    seen.append(k) if ours(2) else None\n"
+        "    return real_getenv(k, d)\n"
+        "os.getenv = getenv\n"
         "opened = []\n"
         "real = socket.socket\n"
         "class S(real):\n"
         "    def __init__(self, *a, **k):\n"
         "        opened.append(a); super().__init__(*a, **k)\n"
         "socket.socket = S\n"
-        "import finemotion\n"
-        "print(len(opened))\n"
+        "import finemotion, finemotion.studies, finemotion.cli\n"
+        "finemotion.cli.build_parser()\n"
+        "print(len(opened), sorted(set(seen)), isinstance(os.environ, Env))\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert done.stdout.strip() == "0"
+    assert done.stdout.strip() == "0 [] True"
+    # The check can fail: the same probe sees a read made from inside the package.
+    probe = code.replace(
+        "finemotion.cli.build_parser()\n",
+        "finemotion.cli.build_parser()\nexec(compile('import os; os.environ.get(\"HOME\")', "
+        "finemotion.__file__, 'exec'))\n",
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "0 ['HOME'] True"
     source = "\n".join(p.read_text() for p in (REPO / "finemotion").rglob("*.py"))
     assert "os.environ" not in source
     assert "getenv" not in source

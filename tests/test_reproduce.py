@@ -1,97 +1,108 @@
-"""``finemotion reproduce --quick``: the paper's study end to end, and the sampled stabilizer."""
+"""``finemotion reproduce``: the paper's study file end to end, its claims, and its cleanup."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 
 import finemotion as fm
-from finemotion.reproduce import CONTROLLERS, PaperScenario
+from finemotion.cli import main
+from finemotion.studies.paper import CONTROLLERS, MAIN_VARIANTS, QUICK_VARIANTS
 
-RUNS = {
-    *CONTROLLERS,
-    *(f"{c}_1khz" for c in CONTROLLERS),
-    "fine_motion_sampled_sliding_2ms",
-}
+
+def rows_of(summary):
+    return {(r["variant"], r["controller"]): r for r in summary["runs"]}
 
 
 @pytest.fixture(scope="module")
-def quick(quick_reproduction):
-    return quick_reproduction
+def full(reproduction):
+    return reproduction
 
 
 @pytest.mark.slow
-def test_summary_has_every_run_and_assumption(quick):
-    out, printed = quick
+def test_summary_has_every_run_and_assumption(full):
+    out, printed = full
     summary = json.loads((out / "summary.json").read_text())
     assert printed == summary
-    assert set(summary["runs"]) == RUNS
+    rows = rows_of(summary)
+    assert set(rows) == {(v, c) for v in fm.studies.paper_study().variants for c in CONTROLLERS}
+    assert len(rows) == 60
+    assert summary["study"] == "paper_study"
     scenario = summary["scenario"]
-    for key, value in PaperScenario().to_dict().items():
-        assert scenario[key] == value
-    assert scenario["mirror_x"] == 1.2
-    assert scenario["elbow"] == "down"
-    for run in summary["runs"].values():
-        assert set(run) >= {
-            "controller",
-            "stabilizer",
-            "control_period_s",
-            "first_contact_s",
-            "max_penetration_m",
-            "max_band_error_after_0p5s_m",
-            "final_tracking_error_m",
-            "rms_torque_Nm",
-            "max_abs_phi_m",
-            "status",
-        }
-        assert run["status"] == "completed"
-        assert len(run["rms_torque_Nm"]) == 2
-    assert summary["runs"]["computed_torque_1khz"]["control_period_s"] == 1e-3
-    assert summary["runs"]["fine_motion_sampled_sliding_2ms"]["control_period_s"] == 2e-3
+    assert scenario["surface"]["point"] == [1.2, 0.0, 0.0]
+    assert scenario["model"] == {"mass_scale": 0.9, "inertia_scale": 0.9}
+    assert scenario["robot"]["q_guess"] == [-0.88, 1.67]
+    assert scenario[""]["control_period"] is None  # the paper's continuous control
+    assert summary["variants"]["sampled 2 ms"] == {"control_period": 2e-3}
+    assert summary["settle_time_s"] == 0.5
+    assert summary["band_m"] == 0.001
+    for row in rows.values():
+        assert row["status"] == "completed"
+        assert row["settle_time_s"] == 0.5
+        assert row["band_m"] == 0.001
+        assert row["rms_torque_Nm"] > 0.0
+    assert "NaN" not in (out / "summary.json").read_text()
 
 
 @pytest.mark.slow
-def test_baselines_touch_and_fine_motion_with_sliding_mode_does_not(quick):
-    _, summary = quick
-    runs = summary["runs"]
+def test_baselines_touch_and_fine_motion_with_sliding_mode_does_not(full):
+    _, summary = full
+    rows = rows_of(summary)
     for baseline in ("computed_torque", "slotine_li"):
-        assert runs[baseline]["first_contact_s"] is not None
-        assert runs[baseline]["max_penetration_m"] > 0.0
-    fm_sliding = runs["fine_motion_sliding"]
-    assert fm_sliding["first_contact_s"] is None
-    assert fm_sliding["max_penetration_m"] == 0.0
-    assert fm_sliding["max_band_error_after_0p5s_m"] <= 1e-3
+        row = rows[("nominal", baseline)]
+        assert row["contact"] is True
+        assert row["max_penetration_m"] > 0.0
+        assert row["success"] is False
+        assert row["reason"].startswith("the tool touched the object at")
+    sliding = rows[("nominal", "fine_motion_sliding")]
+    assert sliding["contact"] is False
+    assert sliding["max_penetration_m"] == 0.0
+    assert sliding["band_error_m"] <= 1e-3
+    assert sliding["success"] is True
 
 
 @pytest.mark.slow
-def test_sampled_stabilizer_keeps_the_band_with_smooth_torques(quick):
-    _, summary = quick
-    runs = summary["runs"]
-    continuous = runs["fine_motion_sliding"]["torque_variation_Nm"]
-    for name in ("fine_motion_sampled_sliding_1khz", "fine_motion_sampled_sliding_2ms"):
-        run = runs[name]
-        assert run["first_contact_s"] is None
-        assert run["max_abs_phi_m"] <= 1e-3
-        assert run["max_band_error_after_0p5s_m"] <= 1e-3
+def test_sampled_stabilizer_keeps_the_band_with_smooth_torques(full):
+    _, summary = full
+    rows = rows_of(summary)
+    continuous = rows[("nominal", "fine_motion_sliding")]["torque_variation_Nm"]
+    for variant in ("sampled 1 ms", "sampled 2 ms"):
+        row = rows[(variant, "fine_motion_sampled_sliding")]
+        assert row["success"] is True
+        assert row["max_abs_phi_m"] <= 1e-3
         # The held torque's steps add about 1-2 % over the continuous run's variation ...
-        assert run["torque_variation_Nm"] <= 1.03 * continuous
-    # ... while the paper's law, sampled at 1 kHz, chatters.
-    assert runs["fine_motion_sliding_1khz"]["torque_variation_Nm"] > 100 * continuous
+        assert row["torque_variation_Nm"] <= 1.03 * continuous
+    # ... while the paper's law, sampled at 1 kHz, chatters and leaves the band.
+    chattering = rows[("sampled 1 ms", "fine_motion_sliding")]
+    assert chattering["torque_variation_Nm"] > 100 * continuous
+    assert chattering["success"] is False
 
 
 @pytest.mark.slow
-def test_report_states_each_claim_and_shows_the_figures(quick):
-    out, summary = quick
+def test_report_states_each_claim_and_shows_the_figures(full):
+    out, summary = full
     report = (out / "report.md").read_text()
-    assert len(summary["claims"]) == 4
+    assert [c["verdict"] for c in summary["claims"]] == ["partly", "partly", "agrees", "partly"]
     for claim in summary["claims"]:
-        assert claim["verdict"] in {"agrees", "partly", "disagrees"}
         assert claim["claim"] in report
         assert claim["measured"] in report
     assert "## Sensitivity" in report
-    assert len(summary["sensitivity"]) == 3 * len(CONTROLLERS)
+    sensitivity = report.split("## Sensitivity")[1].split("##")[0]
+    assert sum(line.startswith("| ") for line in sensitivity.splitlines()) == 1 + 60
+    for row in summary["runs"]:
+        verdict = "success" if row["success"] else f"fail: {row['reason']}"
+        assert f"| {row['variant']} | {row['controller']} | {verdict} |" in report
     import matplotlib.image
 
     for name in (
@@ -106,6 +117,8 @@ def test_report_states_each_claim_and_shows_the_figures(quick):
         assert pixels.shape[0] > 200
         assert pixels.shape[1] > 400
         assert pixels[..., :3].std() > 0.05  # not a blank image
+    assert (out / "animation.html").stat().st_size > 500_000
+    assert (out / "animation.png").is_file()  # Chromium and Playwright are installed here
 
 
 def test_sampled_sliding_mode_law():
@@ -133,65 +146,129 @@ def test_sampled_sliding_mode_law():
         fm.SampledSlidingModeStabilizer(10, 50, 10, 0.0)
 
 
-def test_scenario_round_trip_and_errors():
-    s = PaperScenario(elbow="up", control_period=2e-3)
-    assert PaperScenario.from_dict(json.loads(json.dumps(s.to_dict()))) == s
-    with pytest.raises(fm.ConfigError, match="elbow must be 'down' or 'up'"):
-        PaperScenario(elbow="sideways")
-    with pytest.raises(fm.ConfigError, match=r"plant must be one of \('pinocchio', 'mujoco'\)"):
-        PaperScenario(plant="bullet")
-    assert PaperScenario.from_dict(PaperScenario(plant="mujoco").to_dict()).plant == "mujoco"
+def test_the_paper_study_file_and_its_quick_grid():
+    full = fm.studies.paper_study()
+    assert list(full.controllers) == list(CONTROLLERS)
+    assert list(full.variants)[:3] == list(MAIN_VARIANTS)
+    assert full.samples == 12
+    quick = fm.studies.paper_study(quick=True)
+    assert list(quick.variants) == list(QUICK_VARIANTS)
+    assert fm.studies.paper_study(plant="mujoco").scenario.section("")["plant"] == "mujoco"
+    with pytest.raises(fm.ConfigError, match="key 'plant' must be one of pinocchio, mujoco"):
+        fm.studies.paper_study(plant="bullet")
+    with pytest.raises(fm.ConfigError, match="'sampled 5 ms' is not a variant"):
+        full.select_variants(["sampled 5 ms"])
+    lacking = dataclasses.replace(
+        full, controllers={"computed_torque": full.controllers["computed_torque"]}
+    )
+    with pytest.raises(fm.ConfigError, match="lacks slotine_li, fine_motion_baumgarte"):
+        fm.studies.reproduce("unused", study=lacking)
 
 
-@pytest.fixture(scope="module")
-def quick_on_mujoco(tmp_path_factory):
-    from finemotion.cli import main
+@pytest.mark.slow
+def test_reproduce_judges_diverged_indefinite_and_unmeasured_runs_as_failures(tmp_path):
+    base = fm.studies.paper_study(quick=True).with_changes({"duration": 0.6})
+    controllers = dict(base.controllers)
+    controllers["computed_torque"] = {
+        "controller": "computed_torque",
+        "set": {"gains.poles": [-1e9, -1.1e9]},
+    }
+    controllers["fine_motion_baumgarte"] = {
+        "controller": "fine_motion",
+        "set": {"stabilizer.kind": "baumgarte", "gains.Gamma": 2e4},
+    }
+    variants = {**base.variants, "sampled 2 ms": {"control_period": 2e-3, "settle_time": 5.0}}
+    broken = dataclasses.replace(base, controllers=controllers, variants=variants)
+    summary = fm.studies.reproduce(tmp_path, study=broken, progress=False, workers=2)
+    rows = rows_of(summary)
+    report = (tmp_path / "report.md").read_text()
+    for variant in QUICK_VARIANTS:
+        diverged = rows[(variant, "computed_torque")]
+        assert diverged["status"] == "diverged"
+        assert diverged["success"] is False
+        indefinite = rows[(variant, "fine_motion_baumgarte")]
+        assert indefinite["status"] == "indefinite_model"
+        assert indefinite["success"] is False
+        for row in (diverged, indefinite):
+            assert f"| {variant} | {row['controller']} | fail: the run did not complete" in report
+    unmeasured = rows[("sampled 2 ms", "fine_motion_sampled_sliding")]
+    assert unmeasured["status"] == "completed"
+    assert unmeasured["band_error_m"] is None
+    assert unmeasured["success"] is False
+    assert "| sampled 2 ms | fine_motion_sampled_sliding | fail: band error after 5 s" in report
+    claim = summary["claims"][0]  # computed torque's: a diverged run proves no collision
+    assert rows[("nominal", "computed_torque")]["contact"] is False
+    assert claim["verdict"] == "disagrees"
+    assert claim["measured"] == "the run did not complete (diverged) and touched nothing before"
+    assert "NaN" not in (tmp_path / "summary.json").read_text()
 
-    out = tmp_path_factory.mktemp("mujoco")
-    assert main(["reproduce", "--quick", "--plant", "mujoco", "--out", str(out)]) == 0
-    return json.loads((out / "summary.json").read_text()), (out / "report.md").read_text()
+
+@pytest.mark.slow
+def test_a_killed_reproduce_leaves_no_process(tmp_path):
+    command = [shutil.which("finemotion") or str(Path(sys.executable).with_name("finemotion"))]
+    process = subprocess.Popen(
+        [*command, "reproduce", "--quick", "--workers", "2", "--out", str(tmp_path)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    parent = psutil.Process(process.pid)
+    deadline = time.monotonic() + 60
+    children: list[psutil.Process] = []
+    while time.monotonic() < deadline:
+        children = parent.children(recursive=True)
+        workers = [c for c in children if "resource_tracker" not in " ".join(c.cmdline())]
+        if len(workers) >= 2:
+            break
+        assert process.poll() is None, "reproduce ended before it could be killed"
+        time.sleep(0.05)
+    assert len(children) >= 3  # two pool workers and multiprocessing's resource tracker
+    time.sleep(1.0)  # the workers are inside their runs
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    _, alive = psutil.wait_procs(children, timeout=10)
+    assert alive == [], f"left running after a killed reproduce: {alive}"
 
 
 @pytest.mark.slow
 def test_reproduce_on_mujoco_gives_the_same_table_but_for_what_contact_changes(
-    quick, quick_on_mujoco
+    full, mujoco_reproduction
 ):
-    _, pinocchio = quick
-    mujoco, report = quick_on_mujoco
-    assert mujoco["scenario"]["plant"] == "mujoco"
-    assert pinocchio["scenario"]["plant"] == "pinocchio"
+    _, pinocchio = full
+    out, mujoco = mujoco_reproduction
+    report = (out / "report.md").read_text()
+    assert mujoco["scenario"][""]["plant"] == "mujoco"
+    assert pinocchio["scenario"][""]["plant"] == "pinocchio"
     assert [c["verdict"] for c in mujoco["claims"]] == [c["verdict"] for c in pinocchio["claims"]]
-    for a, b in zip(pinocchio["sensitivity"], mujoco["sensitivity"], strict=True):
-        assert (a["variant"], a["controller"]) == (b["variant"], b["controller"])
+    on_mujoco = rows_of(mujoco)
+    assert set(on_mujoco) == {(v, c) for v in QUICK_VARIANTS for c in CONTROLLERS}
+    for key, b in on_mujoco.items():
+        a = rows_of(pinocchio)[key]
         assert (a["contact"], a["success"], a["status"]) == (
             b["contact"],
             b["success"],
             b["status"],
         )
-    for name, a in pinocchio["runs"].items():
-        b = mujoco["runs"][name]
-        if a["first_contact_s"] is None:
-            # No contact, nothing differs but rounding (the paper's law sampled at 1 kHz
-            # chatters, and its rounding differences grow to micrometres).
-            tolerance = 1e-4 if name == "fine_motion_sliding_1khz" else 1e-9
-            assert b["first_contact_s"] is None
+        if not a["contact"]:
             assert b["max_contact_force_N"] == 0.0
-            assert b["max_abs_phi_m"] == pytest.approx(a["max_abs_phi_m"], abs=tolerance)
+            # No contact, nothing differs but rounding; the paper's law sampled at 1 and 2 ms
+            # chatters, and its rounding differences grow (0.5 mm at 2 ms): compared by
+            # outcome only (above).
+            if not (key[1] == "fine_motion_sliding" and key[0].startswith("sampled")):
+                assert b["max_abs_phi_m"] == pytest.approx(a["max_abs_phi_m"], abs=1e-9)
         else:
             # The baselines hit the mirror at the same instant; on MuJoCo it pushes back.
             assert b["first_contact_s"] == pytest.approx(a["first_contact_s"], abs=1e-5)
             assert a["max_contact_force_N"] == 0.0
-            assert b["max_contact_force_N"] > 50.0
+            assert b["max_contact_force_N"] > (50.0 if key[0] in MAIN_VARIANTS else 10.0)
             assert b["max_penetration_m"] < a["max_penetration_m"]
-    slotine = pinocchio["runs"]["slotine_li"], mujoco["runs"]["slotine_li"]
+    slotine = rows_of(pinocchio)[("nominal", "slotine_li")], on_mujoco[("nominal", "slotine_li")]
     assert slotine[0]["max_penetration_m"] > 10e-3  # through thin air
     assert slotine[1]["max_penetration_m"] < 1e-3  # against the MuJoCo mirror
     assert "| max contact force [N] |" in report
 
 
 def test_reproduce_cli_rejects_an_unknown_plant(capsys):
-    from finemotion.cli import main
-
     with pytest.raises(SystemExit) as info:
         main(["reproduce", "--plant", "bullet"])
     assert info.value.code == 2

@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import load, smallest_pseudo_inertia_eigenvalue
+from helpers import load, smallest_pseudo_inertia_eigenvalue, study, task_of
 
 import finemotion as fm
-from finemotion._scenarios import task_for
-from finemotion.reproduce import PaperScenario
-from finemotion.reproduce import _setup as paper_setup
 
 
 class ZeroTorque(fm.Controller):
@@ -31,7 +26,7 @@ class ZeroTorque(fm.Controller):
 
 @pytest.fixture(scope="module")
 def paper_task():
-    return task_for("paper_arm", duration=3.0)
+    return task_of("paper_study", duration=3.0)
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +124,7 @@ def test_free_arm_without_torque_conserves_energy(paper_task):
 @pytest.mark.parametrize("name", ["paper_arm", "ur5"])
 def test_ideal_plant_lyapunov_function_never_increases(name):
     if name == "paper_arm":
-        task = task_for("paper_arm", duration=2.0)
+        task = task_of("paper_study", duration=2.0)
         gains = {"Kd": [50.0, 10.0], "Gamma": 5.0}
     else:
         robot = load("ur5")
@@ -242,14 +237,17 @@ def test_rk4_and_scipy_agree_and_sampled_control_is_close(paper_task, behind):
     dop = fm.simulate(plant, controller, duration=1.0, dt=1e-3, q0=behind, integrator="dop853")
     assert dop.completed
     np.testing.assert_allclose(rk4.t, dop.t)
-    assert np.abs(rk4.q - dop.q).max() < 1e-7
-    assert np.abs(rk4.theta_hat - dop.theta_hat).max() < 1e-6
+    # Measured: 4.2e-11 rad and 1.4e-9; the bounds are about twice that.
+    assert np.abs(rk4.q - dop.q).max() < 1e-10
+    assert np.abs(rk4.theta_hat - dop.theta_hat).max() < 3e-9
     sampled = fm.simulate(plant, controller, duration=1.0, dt=1e-4, q0=behind, control_period=1e-3)
     assert sampled.completed
     assert sampled.t.size == 10001
     fine = fm.simulate(plant, controller, duration=1.0, dt=1e-4, q0=behind)
+    # Holding the torque for 1 ms moves the tool by 0.48 mm at most and changes max |phi|
+    # by 0.17 mm (measured); the bounds are about twice that.
     assert np.linalg.norm(sampled.x - fine.x, axis=1).max() < 1e-3
-    assert abs(sampled.max_abs_phi() - fine.max_abs_phi()) < 1e-3
+    assert abs(sampled.max_abs_phi() - fine.max_abs_phi()) < 3.5e-4
     held = fm.simulate(
         plant, controller, duration=0.2, dt=1e-3, q0=behind, control_period=2e-3, integrator="rk45"
     )
@@ -315,7 +313,9 @@ def test_indefinite_model_ends_the_run(paper_task, behind):
     result = fm.simulate(
         fm.FreePlant(paper_task.robot), controller, duration=1.0, dt=1e-3, q0=behind
     )
-    assert result.status in {"indefinite_model", "diverged"}
+    # The estimate leaves the physical set within the first step's RK4 stages.
+    assert result.status == "indefinite_model"
+    assert "not positive definite" in result.message
     assert result.t.size < 1001
     assert theta.size == result.theta_hat.shape[1]
 
@@ -440,27 +440,32 @@ def test_simulate_errors(paper_task, behind):
 @pytest.mark.parametrize("law", ["fine_motion", "slotine_li"])
 def test_consistent_adaptation_keeps_a_real_arm_on_the_paper_task(law):
     """Plain adaptation leaves the consistent set within milliseconds; the option never does."""
-    s = PaperScenario(duration=0.5)
-    setup = paper_setup(json.dumps(s.to_dict(), sort_keys=True))
+    scenario = study("paper_study", duration=0.5).scenario
+    setup = fm.studies.build_setup(scenario)
+    gains, top = scenario.section("gains"), scenario.section("")
     runs = {}
     for consistent in (False, True):
-        options = {"Kd": s.Kd, "Gamma": s.Gamma, "physically_consistent": consistent}
+        options = {"Kd": gains["Kd"], "Gamma": gains["Gamma"], "physically_consistent": consistent}
         if law == "fine_motion":
             controller = fm.FineMotionController(
-                setup.belief,
-                setup.constraint,
+                setup.model,
+                setup.task,
                 setup.trajectory,
-                alpha=s.alpha,
-                lambda_d=s.lambda_d,
-                stabilizer=fm.BaumgarteStabilizer(*s.baumgarte),
+                alpha=gains["alpha"],
+                lambda_d=gains["lambda_d"],
+                stabilizer=fm.BaumgarteStabilizer(10.0, 50.0),
                 **options,
             )
         else:
             controller = fm.SlotineLiController(
-                setup.belief, setup.trajectory, Lambda=s.slotine_li_lambda, **options
+                setup.model, setup.trajectory, Lambda=gains["Lambda"], **options
             )
         result = fm.simulate(
-            fm.FreePlant(setup.true_arm), controller, duration=s.duration, dt=s.dt, q0=setup.q0
+            fm.FreePlant(setup.true_arm),
+            controller,
+            duration=top["duration"],
+            dt=top["dt"],
+            q0=setup.q0,
         )
         assert result.status == "completed"
         eig = np.array([smallest_pseudo_inertia_eigenvalue(th, 2) for th in result.theta_hat])
@@ -473,7 +478,85 @@ def test_consistent_adaptation_keeps_a_real_arm_on_the_paper_task(law):
     assert eig_consistent.min() > 0.0
     assert masses.min() > 0.0
     for k in range(0, consistent.t.size, 500):  # M_hat of the estimate in use
-        M = setup.belief.with_parameters(consistent.theta_hat[k]).mass_matrix(consistent.q[k])
+        M = setup.model.with_parameters(consistent.theta_hat[k]).mass_matrix(consistent.q[k])
         assert np.linalg.eigvalsh(M).min() > 0.0
     if law == "fine_motion":  # and on this task the surface is held better: 1.8 mm vs 12 mm
         assert consistent.max_abs_phi() < plain.max_abs_phi() / 3.0
+
+
+def test_the_verdict_needs_a_completed_measured_run_within_the_band(tmp_path):
+    import dataclasses
+    import json as json_module
+
+    t = np.linspace(0.0, 1.0, 11)
+    tau = np.ones((11, 2))
+    inside = synthetic_result(t, np.full((11, 1), 0.0015), np.zeros((11, 1)), tau)
+    good = inside.outcome(settle_time=0.5)
+    assert good.success
+    assert good.reason == ""
+    assert (good.contact, good.first_contact_s) == (False, None)
+    assert good.band_error_m == pytest.approx(0.0005)
+    assert (good.settle_time_s, good.band_m) == (0.5, 0.001)
+    # The same samples, but the run diverged: never within the band.
+    diverged = dataclasses.replace(inside, status="diverged").outcome(settle_time=0.5)
+    assert not diverged.success
+    assert diverged.reason == "the run did not complete (diverged)"
+    # A settle time the run never reached: the band error is not measured, and fails.
+    late = inside.outcome(settle_time=2.0)
+    assert late.band_error_m is None
+    assert late.reason == "band error after 2 s not measured"
+    # A NaN metric is not a pass either.
+    phi = inside.phi.copy()
+    phi[-1] = np.nan
+    nan = dataclasses.replace(inside, phi=phi).outcome(settle_time=0.5)
+    assert nan.band_error_m is None
+    assert not nan.success
+    # A tighter band, given explicitly.
+    tight = inside.outcome(settle_time=0.5, band=0.0004)
+    assert tight.reason == "band error 0.5 mm after 0.5 s exceeds 0.4 mm"
+    # No surface measured: contact is unknown, never "no contact".
+    unmeasured = dataclasses.replace(
+        inside,
+        phi=np.zeros((11, 0)),
+        phi_dot=np.zeros((11, 0)),
+        clearance=np.zeros((11, 0)),
+        delta=float("nan"),
+    )
+    outcome = unmeasured.outcome(settle_time=0.5)
+    assert (outcome.contact, outcome.band_error_m, outcome.band_m) == (None, None, None)
+    assert "contact not measured (no surface)" in outcome.reason
+    with pytest.raises(fm.MetricNotMeasuredError, match="measured against no surface"):
+        unmeasured.first_contact_time()
+    summary = unmeasured.summary(settle_time=0.5)
+    assert json_module.loads(json_module.dumps(summary, allow_nan=False))["contact"] is None
+    again = fm.SimulationResult.load(unmeasured.save(tmp_path / "unmeasured"))
+    assert np.isnan(again.delta)
+    assert not again.measured
+    for bad, match in ((-1.0, "settle_time must be >= 0"), (float("nan"), "finite number")):
+        with pytest.raises(fm.ConfigError, match=match):
+            inside.outcome(settle_time=bad)
+    with pytest.raises(fm.ConfigError, match=r"band must be > 0 \[m\]"):
+        inside.outcome(settle_time=0.5, band=0.0)
+
+
+def test_a_run_always_knows_the_surface_it_is_measured_against(paper_task, behind):
+    plant = fm.FreePlant(paper_task.robot)
+    baseline = fm.ComputedTorqueController(
+        paper_task.robot, paper_task.trajectory, poles=(-240, -250)
+    )
+    # The baseline knows no surface, but its trajectory was planned on one.
+    assert baseline.constraint is None
+    assert paper_task.trajectory.task is paper_task.constraint
+    measured = fm.simulate(plant, baseline, duration=0.05, dt=1e-3, q0=behind)
+    assert measured.measured
+    assert measured.config["task"] == repr(paper_task.constraint)
+    # A trajectory planned on no surface: the run is refused unless task=None says so.
+    free = fm.SinusoidalJointTrajectory(
+        paper_task.robot, [0.3, 1.0], [[0.1, 0.1]], [1.0], duration=0.05
+    )
+    wandering = fm.ComputedTorqueController(paper_task.robot, free, poles=(-20, -25))
+    with pytest.raises(fm.ConfigError, match="knows no surface to measure the clearance against"):
+        fm.simulate(plant, wandering, duration=0.05, dt=1e-3, q0=[0.3, 1.0])
+    unmeasured = fm.simulate(plant, wandering, duration=0.05, dt=1e-3, q0=[0.3, 1.0], task=None)
+    assert not unmeasured.measured
+    assert unmeasured.outcome(settle_time=0.0).contact is None

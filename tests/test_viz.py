@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import study
 from matplotlib.image import imread
 
 import finemotion as fm
 from finemotion import viz
-from finemotion.reproduce import PaperScenario, run_paper_case
 
 MIRROR = fm.PlaneSurface([1.2, 0.0, 0.0], [-1.0, 0.0, 0.0])
 
@@ -51,10 +51,10 @@ def listening_sockets() -> set[str]:
 
 @pytest.fixture(scope="module")
 def runs():
-    scenario = PaperScenario(duration=1.0, dt=1e-3).to_dict()
+    paper = study("paper_study", duration=1.0, dt=1e-3)
     return {
-        "fine_motion": run_paper_case(scenario, "fine_motion_baumgarte"),
-        "computed_torque": run_paper_case(scenario, "computed_torque"),
+        "fine_motion": fm.studies.run_one(paper, "fine_motion_baumgarte"),
+        "computed_torque": fm.studies.run_one(paper, "computed_torque"),
     }
 
 

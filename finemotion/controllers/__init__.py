@@ -10,7 +10,6 @@ from finemotion.controllers.fine_motion import (
     MULTIPLIER_MODES,
     FineMotionConfig,
     FineMotionController,
-    constrained_multiplier,
 )
 from finemotion.controllers.slotine_li import SlotineLiConfig, SlotineLiController
 
@@ -24,6 +23,5 @@ __all__ = [
     "FineMotionController",
     "SlotineLiConfig",
     "SlotineLiController",
-    "constrained_multiplier",
     "gains_from_poles",
 ]

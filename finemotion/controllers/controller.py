@@ -74,7 +74,8 @@ def diagonal_gain(
         if np.any(a != np.diag(np.diag(a))):
             raise ConfigError(f"{name} must be diagonal, got {a.tolist()}", name=name, value=value)
         a = np.diag(a).copy()
-    gain = check.vector(a, size, name)
+    # A copy: the validated gain is frozen below, and the caller's array must stay theirs.
+    gain = check.vector(a, size, name).copy()
     bad = gain < 0.0 if allow_zero else gain <= 0.0
     if np.any(bad):
         rule = ">= 0" if allow_zero else "> 0"
@@ -92,16 +93,16 @@ class _DesiredCache:
     """The desired trajectory at the times a simulation will ask for, computed once.
 
     ``entry(sample, i)`` turns row ``i`` of a :class:`JointSamples` into what the
-    controller needs (by default ``(q_d, v_d, a_d)``).
+    controller needs.
     """
 
     def __init__(
         self,
         trajectory: JointTrajectory,
-        entry: Callable[[JointSamples, int], tuple[FloatArray, ...]] | None = None,
+        entry: Callable[[JointSamples, int], tuple[FloatArray, ...]],
     ) -> None:
         self.trajectory = trajectory
-        self._entry = entry or (lambda s, i: (s.q[i], s.v[i], s.a[i]))
+        self._entry = entry
         self._table: dict[float, tuple[FloatArray, ...]] = {}
 
     def prepare(self, times: Iterable[float]) -> None:
@@ -140,7 +141,7 @@ class Controller(ABC):
             )
         self._robot = model
         self._trajectory = trajectory
-        self._desired = _DesiredCache(trajectory)
+        self._desired = _DesiredCache(trajectory, self._desired_row)
         self._pin_model = model.model
         self._pin_data = self._pin_model.createData()
         self._nq_is_nv = model.nq == model.nv
@@ -169,6 +170,13 @@ class Controller(ABC):
         """Precompute the desired trajectory at the times a simulation will query."""
         self._desired.prepare(times)
 
+    def _desired_row(self, samples: JointSamples, i: int) -> tuple[FloatArray, ...]:
+        """What a step needs of the desired trajectory at sample ``i``: ``(q_d, v_d, a_d)``.
+
+        Subclasses that precompute more (the fine-motion law's offsets) override it.
+        """
+        return samples.q[i], samples.v[i], samples.a[i]
+
     @abstractmethod
     def init(self) -> FloatArray:
         """The controller's state at the start of a run, ``z0``."""
@@ -187,6 +195,26 @@ class Controller(ABC):
     def theta_hat(self, z: FloatArray) -> FloatArray:
         """The parameter estimate the control law uses, from the state ``z``: (p,), or empty."""
         return z[: self.num_parameters]
+
+    def lyapunov(
+        self,
+        truth: Robot,
+        q: FloatArray,
+        S: FloatArray,
+        tracking_error: FloatArray,
+        theta_hat: FloatArray,
+    ) -> FloatArray | None:
+        """The law's Lyapunov function along a logged run, with the true arm, shape (T,).
+
+        Args:
+            truth: the plant's (true) arm.
+            q: (T, nq) logged positions; S: (T, nv) sliding variables;
+            tracking_error: (T, k); theta_hat: (T, p) estimates in use.
+
+        Returns:
+            ``V(t)``, or ``None`` for a law whose stability argument has none (the default).
+        """
+        return None
 
     @abstractmethod
     def describe(self) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""The paper's passivity-based adaptive controller for fine motion tasks (§4–5, DESIGN §5–6)."""
+"""The paper's passivity-based adaptive controller for fine motion tasks (§4–5)."""
 
 from __future__ import annotations
 
@@ -13,15 +13,9 @@ from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
 from finemotion.controllers._consistent import ConsistentProjection
-from finemotion.controllers.controller import (
-    Command,
-    Controller,
-    _DesiredCache,
-    config_dict,
-    diagonal_gain,
-)
-from finemotion.dynamics import slotine_li_rigid_body_times_four
-from finemotion.errors import ConfigError, IndefiniteModelError
+from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
+from finemotion.dynamics import constrained_multiplier, slotine_li_rigid_body_regressor
+from finemotion.errors import ConfigError
 from finemotion.robot import Robot
 from finemotion.stabilizers.stabilizer import Stabilizer
 from finemotion.trajectory.joint import JointSamples, JointTrajectory
@@ -72,7 +66,7 @@ class FineMotionConfig:
 class FineMotionController(Controller):
     """Adaptive tracking on the growth surface, with the multiplier that keeps the tool there.
 
-    With the partition ``q = (q1, q2)`` of the constraint (DESIGN §4) and ``Q``, ``Qdot``
+    With the partition ``q = (q1, q2)`` of the constraint (§3) and ``Q``, ``Qdot``
     of the joint-space decomposition (eqs. 12–14)::
 
         dq1 = q1 - q1d
@@ -84,7 +78,7 @@ class FineMotionController(Controller):
 
     and ``tau = U + J_phi^T lambda_hat``, where ``lambda_hat`` solves the constrained
     dynamics of the controller's own model (``theta_hat``, or the initial guess) under
-    ``U`` so that ``phi_dd = u_cs`` (Remark 2, DESIGN §6)::
+    ``U`` so that ``phi_dd = u_cs`` (Remark 2)::
 
         M_hat qdd + n_hat = U + J_phi^T lambda_hat,   J_phi qdd + gamma = u_cs(phi, phi_dot)
 
@@ -176,9 +170,9 @@ class FineMotionController(Controller):
         self._theta0.flags.writeable = False
         self._adapts = self.config.adapts
         self._estimate = self.config.multiplier == "estimate" and self._adapts
-        # Precomputed pieces of the law (DESIGN §5), so that a step is a few array operations.
+        # Precomputed pieces of the law, so that a step is a few array operations.
         c = self.config
-        self._minus_quarter_gamma_rb = -0.25 * c.Gamma[: self._n10]
+        self._minus_gamma_rb = -c.Gamma[: self._n10]
         self._minus_gamma_b = -c.Gamma[self._n10 :]
         self._damping0 = self._theta0[self._n10 :].copy()
         self._zero_rate = np.zeros(p)
@@ -189,14 +183,19 @@ class FineMotionController(Controller):
             if physically_consistent
             else None
         )
-        self._desired = _DesiredCache(trajectory, self._desired_entry)
 
-    def _desired_entry(self, s: JointSamples, i: int) -> tuple[FloatArray, ...]:
-        """``(q_d, q1d, v1d, v1d + alpha q1d, a1d + alpha v1d)`` at sample ``i``."""
+    def _desired_row(self, s: JointSamples, i: int) -> tuple[FloatArray, ...]:
+        """``(q_d, q1d, v1d, v1r_offset, a1r_offset)`` at sample ``i``.
+
+        The q1 rows of the reference are ``v1r = v1r_offset - alpha q1`` and
+        ``a1r = a1r_offset - alpha v1``, with ``v1r_offset = v1d + alpha q1d`` and
+        ``a1r_offset = a1d + alpha v1d`` (on continuous joints ``v1r_offset = v1d`` and
+        the error is taken on the configuration space).
+        """
         q1, alpha = self._q1, self.config.alpha
         q1d, v1d, a1d = s.q[i][q1] if self._nq_is_nv else s.q[i][:0], s.v[i][q1], s.a[i][q1]
-        c0 = v1d + alpha * q1d if self._nq_is_nv else v1d
-        return s.q[i], q1d, v1d, c0, a1d + alpha * v1d
+        v1r_offset = v1d + alpha * q1d if self._nq_is_nv else v1d
+        return s.q[i], q1d, v1d, v1r_offset, a1d + alpha * v1d
 
     # ------------------------------------------------------------------ facts
 
@@ -251,17 +250,18 @@ class FineMotionController(Controller):
     ) -> tuple[Command, FloatArray]:
         c = self.config
         alpha = c.alpha
-        q_d, q1d, v1d, c0, c1 = self._desired(t)
-        phi, J, Jdot, condition = self._constraint._jacobians_unchecked(q, v)
+        q_d, q1d, v1d, v1r_offset, a1r_offset = self._desired(t)
+        phi, J, Jdot = self._constraint.evaluate_unchecked(q, v)
+        condition = self._constraint.checked_condition(J, q)
         q1 = self._q1
         if self._nq_is_nv:
             position = q[q1]
             dq1 = position - q1d
-            w = c0 - alpha * position  # = v1d - alpha dq1
+            w = v1r_offset - alpha * position  # = v1d - alpha dq1
         else:
             dq1 = self._error(q, q_d)[q1]
             w = v1d - alpha * dq1
-        b = c1 - alpha * v[q1]  # = a1d - alpha (v1 - v1d)
+        b = a1r_offset - alpha * v[q1]  # = a1d - alpha (v1 - v1d)
         # v_r = Q w and a_r = Qdot w + Q b, without forming Q: the q1 rows are w and b,
         # the q2 rows follow from J_phi v_r = 0 and J_phi a_r + Jdot_phi v_r = 0.
         v_r = np.empty_like(v)
@@ -291,22 +291,22 @@ class FineMotionController(Controller):
         else:
             used = self._consistent.project(z[:p])
             theta_rb, theta_b = used[:n10], used[n10:]
-        Y4 = slotine_li_rigid_body_times_four(self._pin_model, self._pin_data, q, v, v_r, a_r)
-        # Y_r theta = Y4 theta_rb / 4 + theta_b * v_r (the viscous columns are diag(v_r)).
+        Y_rb = slotine_li_rigid_body_regressor(self._pin_model, self._pin_data, q, v, v_r, a_r)
+        # Y_r theta = Y_rb theta_rb + theta_b * v_r (the viscous columns are diag(v_r)).
         lambda_d = c.lambda_d
-        feedforward = (Y4 @ theta_rb) * 0.25 + theta_b * v_r - c.Kd * S
+        feedforward = Y_rb @ theta_rb + theta_b * v_r - c.Kd * S
         U = feedforward - J[0] * lambda_d[0] if self._m == 1 else feedforward - J.T @ lambda_d
         u_cs, stabilizer_rate = self._stabilizer.evaluate(phi, phi_dot, z[p:])
         lambda_hat = self._multiplier(q, v, U, J, gamma - u_cs, theta_rb, theta_b)
         if self._adapts and self._consistent is not None:
             plain = np.concatenate(
-                (self._minus_quarter_gamma_rb * (S @ Y4), self._minus_gamma_b * (v_r * S))
+                (self._minus_gamma_rb * (S @ Y_rb), self._minus_gamma_b * (v_r * S))
             )
             z_dot = np.concatenate((plain + self._consistent.pull(z[:p], used), stabilizer_rate))
         elif self._adapts:
             z_dot = np.concatenate(
                 (
-                    self._minus_quarter_gamma_rb * (S @ Y4),
+                    self._minus_gamma_rb * (S @ Y_rb),
                     self._minus_gamma_b * (v_r * S),
                     stabilizer_rate,
                 )
@@ -315,6 +315,38 @@ class FineMotionController(Controller):
             z_dot = np.concatenate((self._zero_rate, stabilizer_rate))
         tau = U + J[0] * lambda_hat[0] if self._m == 1 else U + J.T @ lambda_hat
         return Command(tau, lambda_hat, u_cs, S, dq1, condition), z_dot
+
+    def lyapunov(
+        self,
+        truth: Robot,
+        q: FloatArray,
+        S: FloatArray,
+        tracking_error: FloatArray,
+        theta_hat: FloatArray,
+    ) -> FloatArray | None:
+        """``V = (S^T M S + dtheta^T Gamma^-1 dtheta + dq1^T P dq1) / 2`` (eq. 20), true M, theta.
+
+        ``P = 2 alpha K1`` with ``K1`` the q1 block of ``Kd + B0`` (the true damping);
+        entries of ``theta`` with ``Gamma = 0`` do not adapt and are left out (their error
+        is constant). ``None`` with the physically consistent projection, whose pull is
+        not part of the paper's argument.
+        """
+        if self._consistent is not None:
+            return None
+        model = truth.model
+        data = model.createData()
+        c = self.config
+        adapting = c.Gamma > 0.0
+        P = 2.0 * c.alpha * (c.Kd + truth.damping)[self._q1]
+        d_theta = theta_hat[:, adapting] - truth.parameters[adapting]
+        kinetic = np.array(
+            [s @ pin.crba(model, data, q_k) @ s for s, q_k in zip(S, q, strict=True)]
+        )
+        return 0.5 * (
+            kinetic.reshape(-1)
+            + (d_theta**2 / c.Gamma[adapting]).sum(axis=1)
+            + (tracking_error**2 * P).sum(axis=1)
+        )
 
     def _multiplier(
         self,
@@ -342,35 +374,3 @@ def _set_inertias(model: pin.Model, theta_rb: FloatArray) -> None:
     from_parameters = pin.Inertia.FromDynamicParameters
     for j, row in enumerate(theta_rb.reshape(-1, 10), start=1):
         inertias[j] = from_parameters(row)
-
-
-def constrained_multiplier(
-    model: pin.Model,
-    data: pin.Data,
-    q: FloatArray,
-    v: FloatArray,
-    tau: FloatArray,
-    J: FloatArray,
-    drift: FloatArray,
-) -> FloatArray:
-    """The multiplier of ``M qdd + n = tau + J^T lambda`` with ``J qdd = -drift``.
-
-    The one place that calls Pinocchio's constrained forward dynamics (deprecated in
-    C++, so kept behind this function). ``model``'s damping is not included: pass it
-    in ``tau``.
-
-    Raises:
-        IndefiniteModelError: the model's mass matrix is not positive definite, so the
-            constrained dynamics have no solution.
-    """
-    pin.crba(model, data, q)
-    pin.nonLinearEffects(model, data, q, v)
-    pin.forwardDynamics(model, data, tau, J, drift, 0.0)
-    if not data.D.min() > 0.0:
-        raise IndefiniteModelError(
-            "the controller's mass matrix is not positive definite (smallest LDL^T pivot "
-            f"{float(data.D.min()):.3g}): its parameter estimate is not a physical arm",
-            q=q.copy(),
-            pivots=np.array(data.D),
-        )
-    return np.array(data.lambda_c)

@@ -1,4 +1,4 @@
-"""The ideal plant: the true arm held on the growth surface, Theorem 1's setting (DESIGN §7)."""
+"""The ideal plant: the true arm held on the growth surface, Theorem 1's setting."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
-from finemotion.controllers.fine_motion import constrained_multiplier
+from finemotion.dynamics import constrained_multiplier
 from finemotion.errors import ConfigError
 from finemotion.plants.plant import Plant
 from finemotion.robot import Robot
@@ -58,12 +58,8 @@ class ConstrainedPlant(Plant):
     def acceleration(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        c = self._constraint
-        _, xdot, J_p, dJ_p, theta, G, HX = c._second_order(q, v)
-        J = G @ J_p
-        phi = theta - c.delta
-        gamma = G @ (dJ_p @ v) + HX @ xdot
-        drift = gamma + self._kd * (J @ v) + self._kp * phi
+        phi, J, Jdot = self._constraint.evaluate_unchecked(q, v)
+        drift = Jdot @ v + self._kd * (J @ v) + self._kp * phi
         lam = constrained_multiplier(
             self._model, self._data, q, v, tau - self._damping * v, J, drift
         )

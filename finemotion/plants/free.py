@@ -1,4 +1,4 @@
-"""The free plant: the true arm, unconstrained, as a real arm is (DESIGN §7)."""
+"""The free plant: the true arm, unconstrained, as a real arm is."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError
 from finemotion.plants.plant import Plant
@@ -15,7 +16,6 @@ from finemotion.robot import Robot
 
 __all__ = ["ExternalForce", "FreePlant", "Push"]
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _EMPTY = np.zeros(0)
 
 ExternalForce = Callable[[float, FloatArray, FloatArray], FloatArray]
@@ -32,8 +32,15 @@ class Push:
     """
 
     def __init__(self, force: Any, start: float, end: float) -> None:
-        self.force = np.array(force, dtype=float).reshape(3)
-        self.start, self.end = float(start), float(end)
+        self.force = check.vector(force, 3, "force").copy()
+        self.start = check.positive(start, "start", allow_zero=True)
+        self.end = check.positive(end, "end", allow_zero=True)
+        if not self.end > self.start:
+            raise ConfigError(
+                f"a push must end after it starts: start = {start} s, end = {end} s",
+                name="end",
+                value=end,
+            )
         self._zero = np.zeros(3)
 
     def __call__(self, t: float, x: FloatArray, xdot: FloatArray) -> FloatArray:
@@ -63,7 +70,7 @@ class FreePlant(Plant):
                 name="external_force",
             )
         self._force = external_force
-        self._frame = robot._tool_frame_id
+        self._kinematics = robot.tool_kinematics()
         self._damped = bool(np.any(self._damping != 0.0))
 
     def acceleration(
@@ -75,9 +82,7 @@ class FreePlant(Plant):
         return pin.aba(self._model, self._data, q, v, applied), _EMPTY
 
     def _external_torque(self, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
-        model, data, frame = self._model, self._data, self._frame
-        J = pin.computeFrameJacobian(model, data, q, frame, _LWA)[:3]
-        x = data.oMf[frame].translation.copy()
+        x, J = self._kinematics.jacobian(q)
         force = np.asarray(self._force(t, x, J @ v), dtype=float)  # type: ignore[misc]
         if force.shape != (3,) or not np.isfinite(force).all():
             raise ConfigError(

@@ -37,7 +37,7 @@ from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError, FinemotionError, SimulationDivergedError
 from finemotion.plants.free import ExternalForce
-from finemotion.plants.plant import Plant
+from finemotion.plants.plant import Plant, PlantStep
 from finemotion.robot import Payload, Robot
 from finemotion.surfaces import CylinderSurface, PlaneSurface, SphereSurface, Surface
 
@@ -106,8 +106,6 @@ class MujocoPlant(Plant):
             timestep, a model MuJoCo rejects, joints that do not match the Robot's.
         FinemotionError: MuJoCo is not installed.
     """
-
-    steps_held_torque = True
 
     def __init__(
         self,
@@ -479,7 +477,9 @@ class MujocoPlant(Plant):
 
     def advance(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray]:
+    ) -> PlantStep:
+        """``h`` seconds of MuJoCo's own integrator under the held torque, in
+        ``h / timestep`` steps; the contact force is the one at the step's start."""
         mujoco, m, d = self._mj, self._m, self._d
         timestep = h if self._timestep is None else self._timestep
         steps = self._steps.get(h)
@@ -502,6 +502,7 @@ class MujocoPlant(Plant):
             self._applied(t, tau)
             mujoco.mj_forward(m, d)
             self._record_contact()
+        contact = self.contact_force()
         before = [d.warning[w].number for w in self._warnings]
         for k in range(steps):
             self._applied(t + k * timestep, tau)
@@ -519,7 +520,7 @@ class MujocoPlant(Plant):
                 time=t,
                 reason="MuJoCo warning " + ", ".join(kinds),
             )
-        return self._get_q(), np.array(d.qvel)
+        return PlantStep(self._get_q(), np.array(d.qvel), _EMPTY, contact)
 
     def _record_contact(self) -> None:
         """Sum the obstacle's contact forces on the tool, world frame."""

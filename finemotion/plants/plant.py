@@ -1,36 +1,51 @@
-"""The base of the plants: the true arm that a controller drives (DESIGN §7)."""
+"""The base of the plants: the true arm that a controller drives."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError
+from finemotion.integration import rk4_step
 from finemotion.robot import Robot
 
-__all__ = ["Plant"]
+__all__ = ["Plant", "PlantStep"]
 
 _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
 
 
+class PlantStep(NamedTuple):
+    """One step of a plant under a held torque.
+
+    Attributes:
+        q, v: the state at the step's end.
+        multiplier: the plant's physical multiplier at the step's start,
+            shape (``multiplier_size``,).
+        contact_force: the force the real object exerts on the tool at the step's start,
+            world frame, shape (3,) [N].
+    """
+
+    q: FloatArray
+    v: FloatArray
+    multiplier: FloatArray
+    contact_force: FloatArray
+
+
 class Plant(ABC):
-    """The true arm: joint accelerations from joint torques.
+    """The true arm: joint accelerations from joint torques, and steps under a held torque.
 
     A plant owns its robot (the truth, with its own ``pin.Model`` and ``pin.Data``),
-    separate from any controller's belief.
+    separate from any controller's belief. Concrete plants give :meth:`acceleration`;
+    :meth:`advance` integrates it by RK4 unless a plant steps itself (MuJoCo).
     """
 
     multiplier_size: int = 0
     """Size of the physical multiplier the plant reports (``m`` for the ideal plant)."""
-
-    steps_held_torque: bool = False
-    """Whether the plant advances itself under a held torque (:meth:`advance`): then the
-    simulation hands it each step of sampled control instead of integrating
-    :meth:`acceleration` itself."""
 
     def __init__(self, robot: Robot) -> None:
         if not isinstance(robot, Robot):
@@ -39,6 +54,7 @@ class Plant(ABC):
         self._model = robot.model
         self._data = self._model.createData()
         self._damping = np.array(self._model.damping)
+        self._nq, self._nv = self._model.nq, self._model.nv
 
     @property
     def robot(self) -> Robot:
@@ -61,13 +77,29 @@ class Plant(ABC):
 
     def advance(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray]:
-        """The state ``(q, v)`` after ``h`` seconds under the held torque ``tau``.
+    ) -> PlantStep:
+        """The state after ``h`` seconds under the held torque ``tau``: one RK4 step of
+        :meth:`acceleration` (:func:`~finemotion.integration.rk4_step`), with the
+        multiplier and contact force at the step's start."""
+        nq = self._nq
+        first: list[FloatArray] = []
 
-        Only for plants with :attr:`steps_held_torque`; the others are integrated by the
-        simulation from :meth:`acceleration`.
-        """
-        raise NotImplementedError(f"{type(self).__name__} does not step itself")
+        def rate(time: float, y: FloatArray) -> FloatArray:
+            v_k = y[nq:]
+            a, multiplier = self.acceleration(time, y[:nq], v_k, tau)
+            if not first:
+                first.extend((multiplier, self.contact_force()))
+            return np.concatenate((v_k, a))
+
+        y = rk4_step(rate, t, np.concatenate((q, v)), h, self._add)
+        return PlantStep(y[:nq], y[nq:], first[0], first[1])
+
+    def _add(self, y: FloatArray, dy: FloatArray) -> FloatArray:
+        """``(q, v) (+) (dq, dv)``: ``pin.integrate`` on the positions of continuous joints."""
+        nq, nv = self._nq, self._nv
+        if nq == nv:
+            return y + dy
+        return np.concatenate((pin.integrate(self._model, y[:nq], dy[:nv]), y[nq:] + dy[nv:]))
 
     @abstractmethod
     def describe(self) -> dict[str, Any]:

@@ -16,7 +16,7 @@ __all__ = ["SlidingModeStabilizer"]
 class SlidingModeStabilizer(Stabilizer):
     """``S_cs = phi_dot + nu phi``, ``u_cs = -a phi_dot - b sat(S_cs / boundary_layer)``.
 
-    The paper's ``sgn`` is replaced by a saturation inside a boundary layer (DESIGN §6),
+    The paper's ``sgn`` is replaced by a saturation inside a boundary layer,
     which removes the chattering of the discontinuous law in continuous time.
 
     Args:

@@ -6,6 +6,7 @@ from finemotion.surfaces.intersection import IntersectionSurface
 from finemotion.surfaces.plane import PlaneSurface
 from finemotion.surfaces.sphere import SphereSurface
 from finemotion.surfaces.surface import Surface
+from finemotion.surfaces.wave import WaveSurface
 
 __all__ = [
     "CylinderSurface",
@@ -14,4 +15,5 @@ __all__ = [
     "PlaneSurface",
     "SphereSurface",
     "Surface",
+    "WaveSurface",
 ]

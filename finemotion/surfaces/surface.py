@@ -16,8 +16,8 @@ __all__ = ["Surface"]
 class Surface(ABC):
     """A smooth (C^2) description of an object's surface in Cartesian space.
 
-    ``Theta(x) > 0`` in free space, ``= 0`` on the object's surface, ``< 0`` inside it
-    (DESIGN §2); ``m`` components describe an intersection (``m = 2``: a line,
+    ``Theta(x) > 0`` in free space, ``= 0`` on the object's surface, ``< 0`` inside it;
+    ``m`` components describe an intersection (``m = 2``: a line,
     ``m = 3``: a point). The growth surface at clearance ``delta`` is
     ``Theta(x) = delta``.
 

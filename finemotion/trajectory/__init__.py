@@ -20,6 +20,7 @@ from finemotion.trajectory.paths import (
     projected_path,
     raster_on_plane,
     slide_on_plane,
+    slide_on_wave,
 )
 from finemotion.trajectory.planning import plan_on_surface
 from finemotion.trajectory.timing import RampedSpeed, RestToRest, TimeLaw
@@ -46,4 +47,5 @@ __all__ = [
     "projected_path",
     "raster_on_plane",
     "slide_on_plane",
+    "slide_on_wave",
 ]

@@ -7,6 +7,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import product
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -16,6 +17,9 @@ from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError, InvalidArrayError
 from finemotion.robot import Robot
+
+if TYPE_CHECKING:
+    from finemotion.constraint import Constraint
 
 __all__ = [
     "JointSample",
@@ -72,6 +76,12 @@ class JointTrajectory(ABC):
     def robot(self) -> Robot:
         """The robot whose joints the trajectory drives."""
         return self._robot
+
+    @property
+    def task(self) -> Constraint | None:
+        """The growth surface the trajectory was planned on, or ``None`` (a trajectory
+        that is not on a surface, e.g. an excitation run)."""
+        return None
 
     @property
     @abstractmethod
@@ -133,6 +143,9 @@ class SampledJointTrajectory(JointTrajectory):
         positions: joint positions at those times, shape (T, nq).
         end_time: the trajectory's :attr:`duration` when the samples go beyond it
             (default: the last sample time).
+        task: the constraint the samples lie on (:func:`~finemotion.plan_on_surface`
+            sets it), so that a simulation of any controller tracking this trajectory is
+            measured against that growth surface.
     """
 
     def __init__(
@@ -142,8 +155,10 @@ class SampledJointTrajectory(JointTrajectory):
         positions: ArrayLike,
         *,
         end_time: float | None = None,
+        task: Constraint | None = None,
     ) -> None:
         super().__init__(robot)
+        self._task = task
         t = np.asarray(times, dtype=float).reshape(-1)
         if t.size < _DEGREE + 1 or not np.all(np.diff(t) > 0) or not np.isfinite(t).all():
             raise ConfigError(
@@ -176,6 +191,10 @@ class SampledJointTrajectory(JointTrajectory):
     @property
     def duration(self) -> float:
         return self._end
+
+    @property
+    def task(self) -> Constraint | None:
+        return self._task
 
     @property
     def sample_times(self) -> FloatArray:

@@ -1,6 +1,7 @@
 """Cartesian paths for the tool point, on the growth surface.
 
-A path is a curve ``c(s)`` parametrized by arc length, travelled with a time law ``s(t)``:
+A path is a curve ``c(s)`` parametrized by arc length (by horizontal distance on a
+wave), travelled with a time law ``s(t)``:
 ``xdot = c' sd``, ``xdd = c'' sd^2 + c' sdd``, ``xddd = c''' sd^3 + 3 c'' sd sdd + c' sddd``.
 The builders put the curve on the growth surface ``Theta(x) = delta`` of a surface:
 
@@ -8,6 +9,7 @@ The builders put the curve on the growth surface ``Theta(x) = delta`` of a surfa
 - :func:`raster_on_plane`: a lawnmower scan of a plane patch, rest-to-rest per leg;
 - :func:`arc_on_sphere`: a great-circle arc;
 - :func:`helix_on_cylinder`: a helix;
+- :func:`slide_on_wave`: a horizontal slide lifted onto a wavy panel;
 - :func:`projected_path`: any user function ``x(t)``, projected onto the growth surface.
 """
 
@@ -25,7 +27,8 @@ from numpy.typing import ArrayLike
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError, NumericalDerivativeWarning, ProjectionError
-from finemotion.surfaces import CylinderSurface, PlaneSurface, SphereSurface, Surface
+from finemotion.kinematics import solve_newton
+from finemotion.surfaces import CylinderSurface, PlaneSurface, SphereSurface, Surface, WaveSurface
 from finemotion.trajectory.timing import RampedSpeed, RestToRest, TimeLaw
 
 __all__ = [
@@ -40,6 +43,7 @@ __all__ = [
     "projected_path",
     "raster_on_plane",
     "slide_on_plane",
+    "slide_on_wave",
 ]
 
 
@@ -124,8 +128,29 @@ class _Helix(_Curve):
         return (
             self.center + r * radial + b * th * self.axis,
             (r * tangential + b * self.axis) / k,
-            -r / k**2 * radial,
-            -r / k**3 * tangential,
+            -r / (k * k) * radial,  # products, not powers: an overflow is inf, not an error
+            -r / (k * k * k) * tangential,
+        )
+
+
+class _LineOnWave(_Curve):
+    """A horizontal line lifted onto a wave's growth surface: ``c(s) = (p + s d, h(p + s d) +
+    delta)``, ``s`` the horizontal distance."""
+
+    def __init__(
+        self, wave: WaveSurface, clearance: float, start: FloatArray, direction: FloatArray
+    ) -> None:
+        self.wave, self.clearance = wave, clearance
+        self.start, self.direction = start, direction
+
+    def evaluate(self, s: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        h, h1, h2, h3 = self.wave.height_along(self.start, self.direction, s)
+        d = self.direction
+        return (
+            np.array([self.start[0] + s * d[0], self.start[1] + s * d[1], h + self.clearance]),
+            np.array([d[0], d[1], h1]),
+            np.array([0.0, 0.0, h2]),
+            np.array([0.0, 0.0, h3]),
         )
 
 
@@ -152,7 +177,7 @@ class CurvePath(CartesianPath):
             x=c,
             xd=c1 * sd,
             xdd=c2 * sd * sd + c1 * sdd,
-            xddd=c3 * sd**3 + 3.0 * c2 * sd * sdd + c1 * sddd,
+            xddd=c3 * (sd * sd * sd) + 3.0 * c2 * sd * sdd + c1 * sddd,
         )
 
 
@@ -207,19 +232,21 @@ def project_onto_surface(
         ProjectionError: no convergence.
     """
     point = check.vector(x, 3, "x").copy()
-    residual = math.inf
-    for _ in range(max_iterations):
-        value, G, _ = surface.evaluate(point)
-        error = value - clearance
-        residual = float(np.abs(error).max())
-        if residual <= tolerance:
-            return point
-        point = point - G.T @ np.linalg.solve(G @ G.T, error)
+
+    def residual(p: FloatArray) -> tuple[FloatArray, FloatArray]:
+        value, G, _ = surface.evaluate(p)
+        return clearance - value, G
+
+    solved = solve_newton(
+        residual, point, np.add, tolerance=tolerance, max_iterations=max_iterations
+    )
+    if solved.converged:
+        return solved.q
     raise ProjectionError(
-        f"could not project {point.tolist()} onto the growth surface of {surface!r} "
-        f"(|Theta - delta| = {residual:.3g})",
-        q=point,
-        residual=residual,
+        f"could not project {solved.q.tolist()} onto the growth surface of {surface!r} "
+        f"(|Theta - delta| = {solved.error:.3g})",
+        q=solved.q,
+        residual=solved.error,
     )
 
 
@@ -264,6 +291,44 @@ def slide_on_plane(
     x0 = project_onto_surface(plane, delta, start)
     d = _tangent(plane.normal, direction, "direction")
     return CurvePath(_Line(x0, d), RampedSpeed(speed, ramp_time))
+
+
+def slide_on_wave(
+    wave: WaveSurface,
+    clearance: float,
+    start: ArrayLike,
+    direction: ArrayLike,
+    *,
+    speed: float,
+    ramp_time: float = 0.0,
+) -> CurvePath:
+    """A straight horizontal slide lifted onto a wave's growth surface ``z = h(x, y) + delta``.
+
+    The tool moves along ``direction`` (its vertical part removed) in the XY plane at
+    ``speed`` [m/s] of horizontal distance, and follows the panel's height.
+
+    Args:
+        wave: the object's wavy panel.
+        clearance: ``delta`` [m].
+        start: where the slide starts; only its x and y count [m].
+        direction: the slide direction; must not be vertical.
+        speed: cruise speed of the horizontal motion [m/s].
+        ramp_time: smooth speed-up time from rest [s].
+    """
+    _require(wave, WaveSurface, "wave")
+    delta = check.positive(clearance, "clearance", allow_zero=True)
+    p0 = check.vector(start, 3, "start").copy()
+    d = check.vector(direction, 3, "direction").copy()
+    d[2] = 0.0
+    norm = float(np.linalg.norm(d))
+    if norm < 1e-9:
+        raise ConfigError(
+            f"direction {np.asarray(direction).tolist()} of a slide on a wave must not be "
+            "vertical: give a horizontal direction",
+            name="direction",
+            value=direction,
+        )
+    return CurvePath(_LineOnWave(wave, delta, p0, d / norm), RampedSpeed(speed, ramp_time))
 
 
 def raster_on_plane(

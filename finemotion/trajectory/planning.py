@@ -5,21 +5,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
 from finemotion.errors import ConfigError, IKError
+from finemotion.integration import rk4_step
+from finemotion.kinematics import solve_newton
 from finemotion.trajectory.joint import SampledJointTrajectory
 from finemotion.trajectory.paths import CartesianPath
 
-__all__ = ["plan_on_surface"]
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+__all__ = ["MAX_PLAN_SAMPLES", "plan_on_surface"]
 
 _PAD = 3
+
+MAX_PLAN_SAMPLES = 1_000_000
+"""The most samples :func:`plan_on_surface` plans (``duration / sample_period``): beyond,
+a :class:`~finemotion.ConfigError` is raised before any work (1000 s of path at 1 ms)."""
 
 UNREACHABLE_RESIDUAL = 1e-4
 """A failed solve leaving more than this Cartesian error [m] is reported as unreachable."""
@@ -44,8 +47,8 @@ def plan_on_surface(
     """Joint trajectory whose tool point follows ``path`` on the constraint's growth surface.
 
     The first sample solves the tool point onto ``x(0)`` by damped least squares on
-    Pinocchio's Jacobian, starting from ``q_guess``, with a posture term in the task's
-    null space::
+    Pinocchio's Jacobian, starting from ``q_guess``, with a posture term in the null space
+    of the tool point's Jacobian::
 
         dq = J^+ e + (I - J^+ J)(posture - q),   J^+ = J^T (J J^T + damping^2 I)^{-1}
 
@@ -59,7 +62,9 @@ def plan_on_surface(
     ``v_d = Q(q_d) v1d``. Three samples on either side of ``[0, duration]`` (the path
     evaluated there: at rest before the start for the builders' time laws) keep the
     spline's end conditions outside the trajectory. If the constraint has no partition
-    yet, it is chosen here over the samples (:meth:`Constraint.choose_partition`).
+    yet, it is chosen here over the samples (:meth:`Constraint.choose_partition`). The
+    trajectory remembers ``constraint`` as its ``task``, so that every simulation tracking
+    it, a baseline's too, is measured against this growth surface.
 
     Args:
         constraint: the robot, surface and clearance.
@@ -81,6 +86,14 @@ def plan_on_surface(
     robot = constraint.robot
     duration = check.positive(duration, "duration")
     h = check.positive(sample_period, "sample_period")
+    if not duration / h <= MAX_PLAN_SAMPLES:
+        raise ConfigError(
+            f"duration / sample_period = {duration / h:.3g} samples exceeds the planner's "
+            f"bound of {MAX_PLAN_SAMPLES:,}: shorten the duration ({duration:g} s) or lengthen "
+            f"the sample period ({h:g} s)",
+            name="duration",
+            value=duration,
+        )
     n_steps = max(math.ceil(duration / h - 1e-9), 5)
     times = np.linspace(0.0, duration, n_steps + 1)
     h = float(times[1] - times[0])
@@ -118,7 +131,7 @@ def plan_on_surface(
     if constraint.partition is None:
         stride = max(1, times.size // 200)
         constraint.choose_partition(inside[::stride])
-    return SampledJointTrajectory(robot, k_all * h, solutions, end_time=duration)
+    return SampledJointTrajectory(robot, k_all * h, solutions, end_time=duration, task=constraint)
 
 
 class _Solver:
@@ -137,9 +150,7 @@ class _Solver:
         robot = constraint.robot
         self.robot = robot
         self.constraint = constraint
-        self.model = robot.model
-        self.data = self.model.createData()
-        self.frame = robot._tool_frame_id
+        self.kinematics = robot.tool_kinematics()
         self.posture = posture
         self.gain = posture_gain
         self.lam2 = lam2
@@ -152,9 +163,16 @@ class _Solver:
 
     def target(self, path: CartesianPath, t: float) -> FloatArray:
         x = path.position(t)
+        if not np.isfinite(x).all():
+            raise ConfigError(
+                f"the path is not finite at t = {t:.6g} s (x = {x.tolist()}): check its "
+                "speed, lengths and pitch",
+                name="path",
+                value=path,
+            )
         surface, delta = self.constraint.surface, self.constraint.delta
         off = float(np.abs(surface.evaluate(x)[0] - delta).max())
-        if off > PATH_TOLERANCE:
+        if not off <= PATH_TOLERANCE:
             raise ConfigError(
                 f"the path leaves the growth surface at t = {t:.6g} s "
                 f"(|Theta(x) - delta| = {off:.3g} m > {PATH_TOLERANCE:g} m)",
@@ -163,14 +181,8 @@ class _Solver:
             )
         return x
 
-    def _kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        pin.forwardKinematics(self.model, self.data, q)
-        x = pin.updateFramePlacement(self.model, self.data, self.frame).translation.copy()
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, _LWA)[:3]
-        return x, J
-
     def _rank(self, q: FloatArray) -> int:
-        s = np.linalg.svd(self._kinematics(q)[1], compute_uv=False)
+        s = np.linalg.svd(self.kinematics.jacobian(q)[1], compute_uv=False)
         return int(np.sum(s > 1e-6 * s[0])) if s[0] > 0 else 0
 
     def _pseudo_inverse_apply(self, J: FloatArray, w: FloatArray) -> FloatArray:
@@ -178,54 +190,50 @@ class _Solver:
 
     def velocity(self, q: FloatArray, xdot: FloatArray) -> FloatArray:
         """``J^+ xdot + (I - J^+ J) gain (posture - q)``."""
-        _, J = self._kinematics(q)
-        pull = self.gain * pin.difference(self.model, q, self.posture)
+        J = self.kinematics.jacobian(q)[1]
+        pull = self.gain * self.kinematics.difference(q, self.posture)
         return self._pseudo_inverse_apply(J, xdot) + pull - self._pseudo_inverse_apply(J, J @ pull)
 
     def rk4(self, q: FloatArray, path: CartesianPath, t: float, h: float) -> FloatArray:
         """One RK4 step of the velocity-level resolution from ``t`` to ``t + h``."""
-        model = self.model
-        xd0 = path.evaluate(t).xd
-        xd1 = path.evaluate(t + 0.5 * h).xd
-        xd2 = path.evaluate(t + h).xd
-        k1 = self.velocity(q, xd0)
-        k2 = self.velocity(pin.integrate(model, q, 0.5 * h * k1), xd1)
-        k3 = self.velocity(pin.integrate(model, q, 0.5 * h * k2), xd1)
-        k4 = self.velocity(pin.integrate(model, q, h * k3), xd2)
-        return pin.integrate(model, q, h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+        return rk4_step(
+            lambda time, q_k: self.velocity(q_k, path.evaluate(time).xd),
+            t,
+            q,
+            h,
+            self.kinematics.integrate,
+        )
 
     def solve(
         self, q: FloatArray, x_target: FloatArray, t: float, *, with_posture: bool
     ) -> FloatArray:
         """Newton steps onto ``x_target``: polished until the error stops decreasing."""
-        best_q, best_error = q, math.inf
-        error = math.inf
-        J: FloatArray = np.zeros((3, self.robot.nv))
-        for _ in range(self.max_iterations):
-            x, J = self._kinematics(q)
-            e = x_target - x
-            error = float(np.linalg.norm(e))
-            step = self._pseudo_inverse_apply(J, e)
-            settled = True
-            if with_posture:
-                null = pin.difference(self.model, q, self.posture)
-                null = null - self._pseudo_inverse_apply(J, J @ null)
-                step = step + null
-                settled = float(np.linalg.norm(null)) <= 1e-9
-            if error < best_error:
-                best_q, best_error = q, error
-            elif settled and best_error <= self.tolerance:
-                return best_q  # rounding stops further progress
-            if settled and error <= self.tolerance and float(np.linalg.norm(step)) <= 1e-15:
-                return q
-            q = pin.integrate(self.model, q, step)
-        if best_error <= self.tolerance and not with_posture:
-            return best_q
-        q, error = best_q, best_error
-        J = self._kinematics(q)[1]
-        s = np.linalg.svd(J, compute_uv=False)
-        rank = self.full_rank
-        lost_rank = rank > 0 and s[rank - 1] < 1e-3 * max(float(s[0]), 1e-12)
+        kinematics = self.kinematics
+
+        def residual(q_k: FloatArray) -> tuple[FloatArray, FloatArray]:
+            x, J = kinematics.jacobian(q_k)
+            return x_target - x, J
+
+        solved = solve_newton(
+            residual,
+            q,
+            kinematics.integrate,
+            tolerance=self.tolerance,
+            max_iterations=self.max_iterations,
+            damping=math.sqrt(self.lam2),
+            posture=(lambda q_k: kinematics.difference(q_k, self.posture))
+            if with_posture
+            else None,
+            polish=True,
+        )
+        if solved.converged:
+            return solved.q
+        q, error = solved.q, solved.error
+        rank, J = self.full_rank, solved.jacobian
+        lost_rank = False
+        if rank > 0 and np.isfinite(J).all():
+            s = np.linalg.svd(J, compute_uv=False)
+            lost_rank = bool(s[rank - 1] < 1e-3 * max(float(s[0]), 1e-12))
         # Far from the target the point is out of reach (the arm ends stretched, hence
         # singular, too); close to it, a lost rank is what stalls the solve.
         reason = "singular" if lost_rank and error <= UNREACHABLE_RESIDUAL else "unreachable"

@@ -57,7 +57,7 @@ class RampedSpeed(TimeLaw):
         s = V * T * u**4 * (u * u - 3.0 * u + 2.5)
         sd = V * u**3 * (6.0 * u * u - 15.0 * u + 10.0)
         sdd = V / T * 30.0 * u * u * (u - 1.0) ** 2
-        sddd = V / T**2 * 60.0 * u * (2.0 * u - 1.0) * (u - 1.0)
+        sddd = V / (T * T) * 60.0 * u * (2.0 * u - 1.0) * (u - 1.0)
         return s, sd, sdd, sddd
 
     def __repr__(self) -> str:
@@ -100,8 +100,8 @@ class RestToRest(TimeLaw):
         u = t / T
         s = L * u**4 * (35.0 - 84.0 * u + 70.0 * u * u - 20.0 * u**3)
         sd = L / T * 140.0 * u**3 * (1.0 - u) ** 3
-        sdd = L / T**2 * 420.0 * u * u * (1.0 - u) ** 2 * (1.0 - 2.0 * u)
-        sddd = L / T**3 * 840.0 * u * (1.0 - u) * (5.0 * u * u - 5.0 * u + 1.0)
+        sdd = L / (T * T) * 420.0 * u * u * (1.0 - u) ** 2 * (1.0 - 2.0 * u)
+        sddd = L / (T * T * T) * 840.0 * u * (1.0 - u) * (5.0 * u * u - 5.0 * u + 1.0)
         return s, sd, sdd, sddd
 
     def __repr__(self) -> str:

@@ -1,0 +1,463 @@
+"""The one factory of the study layer: a validated scenario into the objects of a run.
+
+:func:`build_setup` gives the nominal arm, the controllers' model, the true arm, the
+object's surface, the task (the constraint on the growth surface), the planned desired
+trajectory, the start and the push; :func:`build_controller` and :func:`build_plant` give
+the controller of a kind and the true plant. Nothing else in the package turns a
+description into these objects.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from finemotion._validation import FloatArray
+from finemotion.constraint import Constraint
+from finemotion.controllers import (
+    ComputedTorqueController,
+    Controller,
+    FineMotionController,
+    SlotineLiController,
+)
+from finemotion.errors import ConfigError
+from finemotion.kinematics import solve_newton
+from finemotion.plants import Plant, Push, true_plant
+from finemotion.robot import Robot, paper_arm
+from finemotion.stabilizers import (
+    BaumgarteStabilizer,
+    NoStabilizer,
+    PIDStabilizer,
+    SampledSlidingModeStabilizer,
+    SlidingModeStabilizer,
+    Stabilizer,
+)
+from finemotion.surfaces import (
+    CylinderSurface,
+    PlaneSurface,
+    SphereSurface,
+    Surface,
+    WaveSurface,
+)
+from finemotion.trajectory import (
+    CartesianPath,
+    SampledJointTrajectory,
+    SequencePath,
+    arc_on_sphere,
+    helix_on_cylinder,
+    plan_on_surface,
+    raster_on_plane,
+    slide_on_plane,
+    slide_on_wave,
+)
+
+if TYPE_CHECKING:
+    from finemotion.studies.schema import Scenario
+
+__all__ = [
+    "PLANNING_PERIOD",
+    "Setup",
+    "build_controller",
+    "build_plant",
+    "build_setup",
+    "build_stabilizer",
+    "check_against_robot",
+    "moving_bodies",
+    "resolve_path",
+]
+
+PLANNING_PERIOD = 1e-3
+"""The sample period at which a study's desired trajectory is planned [s]."""
+
+
+def resolve_path(path: str, source: Path | None) -> Path:
+    """``path`` relative to the study file ``source`` (absolute paths unchanged)."""
+    p = Path(path).expanduser()
+    if not p.is_absolute() and source is not None:
+        p = source.parent / p
+    return p
+
+
+@dataclass(frozen=True)
+class Setup:
+    """The objects of a scenario, before any controller.
+
+    Attributes:
+        nominal: the arm as loaded (URDF parameters).
+        model: the controllers' belief: ``nominal`` scaled by ``[model]``.
+        true_arm: the plant's arm: ``nominal`` scaled by ``[truth]``, with its payload.
+        surface: the real object's surface.
+        task: the constraint ``phi = Theta(p(q)) - delta`` on ``nominal``'s kinematics.
+        trajectory: the desired joint trajectory, planned on ``task``.
+        q0: the start, shape (nq,).
+        push: the unmodelled push at the tool, or ``None``.
+    """
+
+    nominal: Robot
+    model: Robot
+    true_arm: Robot
+    surface: Surface
+    task: Constraint
+    trajectory: SampledJointTrajectory
+    q0: FloatArray
+    push: Push | None
+
+
+# ---------------------------------------------------------------------- geometry
+
+
+def _plane(s: dict[str, Any]) -> Surface:
+    return PlaneSurface(s["point"], s["normal"])
+
+
+def _sphere(s: dict[str, Any]) -> Surface:
+    return SphereSurface(s["center"], s["radius"])
+
+
+def _cylinder(s: dict[str, Any]) -> Surface:
+    return CylinderSurface(s["point"], s["axis"], s["radius"])
+
+
+def _wave(s: dict[str, Any]) -> Surface:
+    return WaveSurface(
+        amplitude=s["amplitude"],
+        wavelength_x=s["wavelength_x"],
+        wavelength_y=s["wavelength_y"],
+        height=s["height"],
+    )
+
+
+_SURFACES: dict[str, Callable[[dict[str, Any]], Surface]] = {
+    "plane": _plane,
+    "sphere": _sphere,
+    "cylinder": _cylinder,
+    "wave": _wave,
+}
+
+
+def build_surface(section: dict[str, Any]) -> Surface:
+    """The object's surface of a ``[surface]`` section."""
+    return _SURFACES[section["kind"]](section)
+
+
+def _slide(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
+    builder = slide_on_wave if isinstance(surface, WaveSurface) else slide_on_plane
+    return builder(
+        surface, delta, p["start"], p["direction"], speed=p["speed"], ramp_time=p["ramp_time"]
+    )
+
+
+def _raster(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
+    return raster_on_plane(
+        surface,
+        delta,
+        p["origin"],
+        p["along"],
+        across=p["across"],
+        length=p["length"],
+        width=p["width"],
+        lines=p["lines"],
+        speed=p["speed"],
+    )
+
+
+def _arc(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
+    a, b = p["directions"][:2]
+    return arc_on_sphere(surface, delta, a, b, speed=p["speed"], ramp_time=p["ramp_time"])
+
+
+def _arcs(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
+    legs: list[CartesianPath] = [
+        arc_on_sphere(surface, delta, a, b, speed=p["speed"], rest_to_rest=True)
+        for a, b in zip(p["directions"][:-1], p["directions"][1:], strict=True)
+    ]
+    return SequencePath(legs)
+
+
+def _helix(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
+    return helix_on_cylinder(
+        surface,
+        delta,
+        start_angle=p["start_angle"],
+        start_height=p["start_height"],
+        pitch=p["pitch"],
+        speed=p["speed"],
+        reference=p["reference"],
+        ramp_time=p["ramp_time"],
+    )
+
+
+_PATHS: dict[str, Callable[[Any, float, dict[str, Any]], CartesianPath]] = {
+    "slide": _slide,
+    "raster": _raster,
+    "arc": _arc,
+    "arcs": _arcs,
+    "helix": _helix,
+}
+
+
+def build_path(values: dict[str, dict[str, Any]], surface: Surface) -> CartesianPath:
+    """The desired tool path of a scenario, on its growth surface."""
+    p = values["path"]
+    return _PATHS[p["kind"]](surface, float(values["surface"]["clearance"]), p)
+
+
+# ---------------------------------------------------------------------- arms
+
+
+def build_robot(values: dict[str, dict[str, Any]], source: Path | None) -> Robot:
+    """The nominal arm of a scenario (URDF parameters)."""
+    return _robot(json.dumps(values["robot"], sort_keys=True), str(source or ""))
+
+
+@lru_cache(maxsize=16)
+def _robot(robot_json: str, source: str) -> Robot:
+    r = json.loads(robot_json)
+    if r["paper_arm"]:
+        return paper_arm()
+    if r["example"] is not None:
+        return Robot.from_example(
+            r["example"], tool_frame=r["tool_frame"], tool_offset=r["tool_offset"]
+        )
+    urdf = resolve_path(r["urdf"], Path(source) if source else None)
+    return Robot.from_urdf(urdf, r["tool_frame"], tool_offset=r["tool_offset"])
+
+
+def moving_bodies(scenario: Scenario) -> int:
+    """The number of moving bodies of a scenario's arm (one ``link_scales`` entry each)."""
+    return build_robot(scenario.values, scenario.source).model.njoints - 1
+
+
+def check_against_robot(scenario: Scenario, where: str) -> None:
+    """The sizes that depend on the arm: ``q_guess`` (nq), ``[start] offset`` (nv),
+    ``[truth] link_scales`` (one per moving body), vector gains (nv, or p for Gamma).
+
+    Raises:
+        ConfigError: naming the key, its length and the length the arm needs.
+    """
+    v = scenario.values
+    robot = build_robot(v, scenario.source)
+    sizes = {
+        ("robot", "q_guess"): robot.nq,
+        ("start", "offset"): robot.nv,
+        ("truth", "link_scales"): robot.model.njoints - 1,
+        ("gains", "Kd"): robot.nv,
+        ("gains", "Lambda"): robot.nv,
+        ("gains", "Gamma"): robot.num_parameters,
+    }
+    for (section, key), size in sizes.items():
+        value = v[section][key]
+        if isinstance(value, list) and len(value) != size:
+            raise ConfigError(
+                f"{where}: [{section}] '{key}' has {len(value)} entries; {robot.name} needs "
+                f"{size} (nq = {robot.nq}, nv = {robot.nv}, {robot.model.njoints - 1} moving "
+                "bodies)",
+                name=key,
+                value=value,
+            )
+
+
+# ---------------------------------------------------------------------- the setup
+
+
+def build_setup(scenario: Scenario) -> Setup:
+    """The nominal arm, the model, the truth, the surface, the task, the trajectory, the start.
+
+    The nominal arm, the surface and the planned trajectory depend on the robot, surface
+    and path sections and the duration only; they are cached per process and thread, so
+    the conditions of a campaign plan each task once.
+
+    Raises:
+        ConfigError, IKError, ModelLoadError: the scenario cannot be built on this arm.
+    """
+    v = scenario.values
+    check_against_robot(scenario, scenario.name)
+    geometry = {k: v[k] for k in ("robot", "surface", "path")}
+    key = json.dumps(
+        {**geometry, "duration": v[""]["duration"], "source": str(scenario.source or "")},
+        sort_keys=True,
+    )
+    nominal, surface, task, trajectory = _planned(key, threading.get_ident())
+    model_scales = v["model"]
+    model = nominal.perturbed(
+        mass_scale=model_scales["mass_scale"], inertia_scale=model_scales["inertia_scale"]
+    )
+    truth = v["truth"]
+    true_arm = nominal.perturbed(
+        mass_scale=truth["mass_scale"],
+        inertia_scale=truth["inertia_scale"],
+        link_scales=truth["link_scales"],
+    )
+    if truth["payload_mass"] > 0:
+        true_arm = true_arm.with_payload(truth["payload_mass"], com=truth["payload_com"])
+    push = np.array(truth["push"], dtype=float)
+    force = Push(push, truth["push_start"], truth["push_end"]) if np.any(push != 0.0) else None
+    start = v["start"]
+    q0 = trajectory.evaluate(0.0).q
+    if start["offset"] is not None:
+        q0 = task.project(nominal.integrate(q0, start["offset"]))
+    if start["along"] != 0.0 or start["off"] != 0.0:
+        q0 = _moved_start(task, trajectory, q0, start["along"], start["off"])
+    return Setup(nominal, model, true_arm, surface, task, trajectory, q0, force)
+
+
+@lru_cache(maxsize=16)
+def _planned(key: str, thread: int) -> tuple[Robot, Surface, Constraint, SampledJointTrajectory]:
+    """The nominal robot, surface, task and planned trajectory of a scenario (cached)."""
+    values = json.loads(key)
+    source = Path(values["source"]) if values["source"] else None
+    robot = build_robot(values, source)
+    surface = build_surface(values["surface"])
+    task = Constraint(robot, surface, values["surface"]["clearance"])
+    path = build_path(values, surface)
+    trajectory = plan_on_surface(
+        task,
+        path,
+        duration=values["duration"],
+        sample_period=PLANNING_PERIOD,
+        q_guess=values["robot"]["q_guess"],
+    )
+    return robot, surface, task, trajectory
+
+
+def _moved_start(
+    task: Constraint, trajectory: SampledJointTrajectory, q0: FloatArray, along: float, off: float
+) -> FloatArray:
+    """The start moved ``along`` the path's first direction on the growth surface, then
+    ``off`` it along its normal (positive away from the object) [m]."""
+    robot = task.robot
+    x0 = robot.tool_position(q0)
+    direction = np.zeros(3)
+    for t in np.linspace(0.0, trajectory.duration, 201)[1:]:
+        direction = robot.tool_position(trajectory.evaluate(float(t)).q) - x0
+        if np.linalg.norm(direction) > 1e-6:
+            break
+    if not np.linalg.norm(direction) > 1e-6:
+        raise ConfigError(
+            "[start] 'along' needs a path that moves; this one stays at its start",
+            name="along",
+            value=along,
+        )
+    q = _reach(robot, q0, x0 + along * direction / np.linalg.norm(direction))
+    q = task.project(q)
+    if off != 0.0:
+        x = robot.tool_position(q)
+        gradient = task.surface.gradient(x)[0]
+        q = _reach(robot, q, x + off * gradient / np.linalg.norm(gradient))
+    return q
+
+
+def _reach(robot: Robot, q: FloatArray, target: FloatArray) -> FloatArray:
+    """The tool point onto ``target`` from ``q``, by minimum-norm Newton steps."""
+    kinematics = robot.tool_kinematics()
+
+    def residual(q_k: FloatArray) -> tuple[FloatArray, FloatArray]:
+        x, J = kinematics.jacobian(q_k)
+        return target - x, J
+
+    solved = solve_newton(residual, q, kinematics.integrate, tolerance=1e-12, max_iterations=100)
+    if not solved.converged:
+        raise ConfigError(
+            f"[start] the tool cannot reach {np.round(target, 6).tolist()} m from the desired "
+            f"start (left {solved.error:.3g} m away)",
+            name="start",
+            value=target.tolist(),
+        )
+    return solved.q
+
+
+# ---------------------------------------------------------------------- controllers, plant
+
+
+def _sampled_sliding_mode(s: dict[str, Any], period: float | None) -> Stabilizer:
+    return SampledSlidingModeStabilizer(
+        s["a"], s["b"], s["nu"], period or s["period"], loop_gain=s["loop_gain"]
+    )
+
+
+_STABILIZERS: dict[str, Callable[[dict[str, Any], float | None], Stabilizer]] = {
+    "sampled_sliding_mode": _sampled_sliding_mode,
+    "sliding_mode": lambda s, _: SlidingModeStabilizer(
+        s["a"], s["b"], s["nu"], s["boundary_layer"]
+    ),
+    "baumgarte": lambda s, _: BaumgarteStabilizer(s["a"], s["b"]),
+    "pid": lambda s, _: PIDStabilizer(s["kp"], s["ki"], s["kd"]),
+    "none": lambda s, _: NoStabilizer(),
+}
+
+
+def build_stabilizer(scenario: Scenario) -> Stabilizer:
+    """The scenario's constraint stabilizer (the sampled one at the control period, or at
+    ``[stabilizer] period`` under continuous control)."""
+    s = scenario.values["stabilizer"]
+    return _STABILIZERS[s["kind"]](s, scenario.values[""]["control_period"])
+
+
+def _fine_motion(scenario: Scenario, setup: Setup) -> Controller:
+    g = scenario.values["gains"]
+    return FineMotionController(
+        setup.model,
+        setup.task,
+        setup.trajectory,
+        Kd=g["Kd"],
+        Gamma=g["Gamma"],
+        alpha=g["alpha"],
+        lambda_d=g["lambda_d"],
+        stabilizer=build_stabilizer(scenario),
+        multiplier=g["multiplier"],
+    )
+
+
+def _slotine_li(scenario: Scenario, setup: Setup) -> Controller:
+    g = scenario.values["gains"]
+    return SlotineLiController(
+        setup.model, setup.trajectory, Kd=g["Kd"], Gamma=g["Gamma"], Lambda=g["Lambda"]
+    )
+
+
+def _computed_torque(scenario: Scenario, setup: Setup) -> Controller:
+    return ComputedTorqueController(
+        setup.model, setup.trajectory, poles=scenario.values["gains"]["poles"]
+    )
+
+
+_CONTROLLERS: dict[str, Callable[[Scenario, Setup], Controller]] = {
+    "fine_motion": _fine_motion,
+    "slotine_li": _slotine_li,
+    "computed_torque": _computed_torque,
+}
+
+
+def build_controller(kind: str, scenario: Scenario, setup: Setup) -> Controller:
+    """The controller ``kind`` (:data:`~finemotion.studies.CONTROLLER_KINDS`) of a scenario,
+    on the controllers' model.
+
+    Raises:
+        ConfigError: an unknown kind (the kinds listed), or gains the controller refuses.
+    """
+    builder = _CONTROLLERS.get(kind)
+    if builder is None:
+        raise ConfigError(
+            f"controller must be one of {', '.join(_CONTROLLERS)}, got {kind!r}",
+            name="controller",
+            value=kind,
+        )
+    return builder(scenario, setup)
+
+
+def build_plant(scenario: Scenario, setup: Setup) -> Plant:
+    """The true plant of a scenario: its ``plant`` engine on the true arm, with the push;
+    on MuJoCo the object is a body the tool hits when MuJoCo has a geom for it."""
+    return true_plant(
+        scenario.values[""]["plant"],
+        setup.true_arm,
+        external_force=setup.push,
+        obstacle=setup.surface,
+    )

@@ -1,0 +1,272 @@
+"""The outputs of ``finemotion run`` and ``finemotion campaign``, from a study's rows.
+
+Every number comes from the rows, and every verdict is the row's (the one verdict of
+:meth:`SimulationResult.outcome <finemotion.SimulationResult.outcome>`). Files are
+written as they exist: ``summary.json`` and ``report.md`` first, then the figures and the
+animation, each skipped with one line when what it needs is missing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from finemotion.errors import FinemotionError
+from finemotion.studies.outputs import skip, write_figure, write_json, write_text
+from finemotion.studies.runner import ROW_COLUMNS, StudyResult
+
+__all__ = [
+    "CAMPAIGN_FORMATS",
+    "fmt",
+    "outcome_cell",
+    "rates_lines",
+    "write_campaign_outputs",
+    "write_run_outputs",
+]
+
+CAMPAIGN_FORMATS = ("parquet", "csv")
+
+
+def fmt(value: Any, scale: float = 1.0, digits: int = 3) -> str:
+    """A number for a report: ``"-"`` for what was not measured."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value * scale:.{digits}f}"
+
+
+def outcome_cell(row: Mapping[str, Any]) -> str:
+    """``"success"`` or ``"fail: <reason>"``: the row's verdict in words."""
+    return "success" if row["success"] else f"fail: {row['reason']}"
+
+
+def _contact_cell(row: Mapping[str, Any]) -> str:
+    if row["contact"] is None:
+        return "not measured"
+    return "none" if not row["contact"] else fmt(row["first_contact_s"])
+
+
+def rates_lines(result: StudyResult, rows: Sequence[Mapping[str, Any]] | None = None) -> list[str]:
+    """The success-rate table of a study (Wilson intervals, contacts, failures by cause)."""
+    lines = [
+        "| controller | runs | successes | rate | 95 % interval | contacts | not completed "
+        "| diverged | errors |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in result.rates(rows):
+        lines.append(
+            f"| {r['controller']} | {r['runs']} | {r['successes']} | {fmt(r['rate'])} | "
+            f"[{fmt(r['wilson_low'])}, {fmt(r['wilson_high'])}] | {r['contacts']} | "
+            f"{r['not_completed']} | {r['diverged']} | {r['errors']} |"
+        )
+    return lines
+
+
+def _verdict_words(result: StudyResult) -> str:
+    s = result.study
+    return (
+        f"Success: the run completed, never touched the object, and |phi| <= "
+        f"{1e3 * s.band:g} mm from {s.settle_time:g} s on; a metric that was not measured "
+        "(shown as -) fails."
+    )
+
+
+# ---------------------------------------------------------------------- finemotion run
+
+
+def write_run_outputs(
+    result: StudyResult, folder: Path, *, figures: bool = True, animation: bool = True
+) -> list[Path]:
+    """``summary.json``, ``report.md``, ``clearance.png`` and ``animation.html`` of a run.
+
+    Returns:
+        The paths written.
+    """
+    study = result.study
+    written = [
+        write_json(
+            folder / "summary.json",
+            {
+                "study": study.name,
+                "description": study.description,
+                "scenario": study.scenario.values,
+                "controllers": study.controllers,
+                "variants": study.variants,
+                "settle_time_s": study.settle_time,
+                "band_m": study.band,
+                "runs": result.rows,
+                "rates": result.rates(),
+            },
+        )
+    ]
+    report = folder / "report.md"
+    names: list[str] = []
+    written.append(write_text(report, _run_report(result, names)))
+    if figures and result.results:
+        names.append(write_figure(folder, "clearance.png", lambda plt: _clearance(plt, result)))
+        written.append(folder / "clearance.png")
+        write_text(report, _run_report(result, names))
+    if animation and result.results:
+        from finemotion import viz
+        from finemotion.studies.build import build_setup
+
+        run = next(r for r in study.runs() if r.condition == 0)
+        setup = build_setup(study.run_scenario(run))  # the first condition's surface
+        first = {
+            name: r for (condition, name), r in sorted(result.results.items()) if condition == 0
+        }
+        try:
+            viz.animate(
+                first, path=folder / "animation.html", robot=setup.nominal, surface=setup.surface
+            )
+            written.append(folder / "animation.html")
+        except (FinemotionError, ValueError, OSError) as e:
+            # The runs and their reports are written: a scene that cannot be drawn (a mesh
+            # file the URDF names but that is missing) is said, not fatal.
+            skip("animation.html", f"{type(e).__name__}: {e}")
+    return written
+
+
+def _clearance(plt: Any, result: StudyResult) -> Any:
+    from finemotion import plot
+
+    study = result.study
+    delta = study.scenario.clearance
+    runs = {
+        name
+        if condition == 0 and study.samples == 1
+        else f"{study.condition_name(condition)}/{name}": r
+        for (condition, name), r in sorted(result.results.items())
+    }
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    plot.plot_clearance(runs, ax=ax)
+    ax.set_ylim(-3 * 1e3 * delta - 1, 6 * 1e3 * delta + 1)
+    ax.set_title(study.name)
+    return fig
+
+
+def _run_report(result: StudyResult, figures: Iterable[str]) -> str:
+    study = result.study
+    lines = [
+        f"# {study.name}",
+        "",
+        study.description,
+        "",
+        f"Plant: {study.scenario.values['']['plant']}. {_verdict_words(result)}",
+        "",
+        "| condition | controller | outcome | first contact [s] | band error after "
+        f"{study.settle_time:g} s [mm] | max abs(phi) [mm] | max contact force [N] | status |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in result.rows:
+        lines.append(
+            f"| {r['variant'] if r['variant'] is not None else r['condition']} | "
+            f"{r['controller']} | {outcome_cell(r)} | {_contact_cell(r)} | "
+            f"{fmt(r['band_error_m'], 1e3)} | {fmt(r['max_abs_phi_m'], 1e3)} | "
+            f"{fmt(r['max_contact_force_N'], digits=1)} | {r['status']} |"
+        )
+    lines += ["", "## Success rates", "", *rates_lines(result), ""]
+    lines += [*[f"![{f}]({f})" for f in figures], ""]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- finemotion campaign
+
+
+def write_campaign_outputs(
+    result: StudyResult, folder: Path, *, format: str = "parquet", figures: bool = True
+) -> list[Path]:
+    """The table (``results.parquet`` or ``results.csv``), ``report.md`` and figures.
+
+    Returns:
+        The paths written.
+    """
+    table = result.table
+    path = folder / f"results.{format}"
+    if format == "parquet":
+        table.to_parquet(path, index=False)
+    else:
+        table.to_csv(path, index=False)
+    written = [path]
+    report = folder / "report.md"
+    names: list[str] = []
+    written.append(write_text(report, _campaign_report(result, path.name, names)))
+    if figures:
+        from finemotion import plot
+
+        for name, draw in (
+            ("success_rates.png", plot.plot_success_rates),
+            ("band_error.png", plot.plot_band_error_histogram),
+        ):
+
+            def figure(plt: Any, draw: Any = draw) -> Any:
+                fig, ax = plt.subplots(figsize=(7, 3.6))
+                draw(result, ax=ax)
+                return fig
+
+            names.append(write_figure(folder, name, figure))
+        parameters = _numeric_parameters(result)
+        if parameters:
+            names.append(
+                write_figure(
+                    folder, "outcomes.png", lambda _: plot.plot_outcomes(result, parameters), dpi=80
+                )
+            )
+        written += [folder / n for n in names]
+        write_text(report, _campaign_report(result, path.name, names))
+    return written
+
+
+def _numeric_parameters(result: StudyResult) -> list[str]:
+    table = result.table
+    columns = [c for c in table.columns if c not in ROW_COLUMNS]
+    return [c for c in columns if table[c].dtype.kind in "fi" and table[c].nunique() > 1]
+
+
+def _campaign_report(result: StudyResult, table_name: str, figures: Sequence[str]) -> str:
+    c = result.study
+    lines = [
+        f"# Campaign {c.name}",
+        "",
+        c.description,
+        "",
+        f"{c.samples} conditions x {len(c.controllers)} controllers = {len(result.rows)} runs, "
+        f"seed {c.seed}; base scenario `{Path(str(c.scenario.source or '')).name}`. "
+        f"{_verdict_words(result)} Intervals are 95 % Wilson score intervals.",
+        "",
+        "## What varies",
+        "",
+    ]
+    lines += [f"- `{d.key}`: {d.spec()}" for d in c.vary]
+    lines += ["", "## Success rates", "", *rates_lines(result)]
+    lines += _breakdowns(result)
+    lines += ["", f"The table, one row per condition x controller: `{table_name}`.", ""]
+    lines += [f"![{name}]({name})" for name in figures]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _breakdowns(result: StudyResult) -> list[str]:
+    """Success rates per value of each parameter drawn from a few values (a choice)."""
+    table = result.table
+    lines: list[str] = []
+    for column in [c for c in table.columns if c not in ROW_COLUMNS]:
+        values = sorted(table[column].dropna().unique().tolist())
+        if not 1 < len(values) <= 6:
+            continue
+        lines += [
+            "",
+            f"### Success rate by `{column}`",
+            "",
+            "| controller | " + " | ".join(f"{v:g}" for v in values) + " |",
+            "|---|" + "---|" * len(values),
+        ]
+        for name in result.study.controllers:
+            mine = table[table["controller"] == name]
+            cells = []
+            for v in values:
+                chosen = mine[mine[column] == v]
+                cells.append(f"{fmt(float(chosen['success'].mean()))} (n = {len(chosen)})")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines

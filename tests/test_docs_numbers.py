@@ -1,0 +1,302 @@
+"""Every number in README.md and docs/ that comes from a run is checked against a run here.
+
+The reproduction's numbers against the whole study run by the tests (``finemotion
+reproduce``), the MuJoCo comparison against ``finemotion reproduce --quick --plant mujoco``,
+and the campaigns' numbers against the tables their commands wrote (stored beside their
+reports in ``docs/campaigns/``).
+"""
+
+from __future__ import annotations
+
+import pytest
+from helpers import REPO
+
+DASH = "\N{EN DASH}"  # the docs' ranges and names (Slotine\N{EN DASH}Li) use it
+README = (REPO / "README.md").read_text()
+REPRODUCTION = (REPO / "docs" / "reproduction.md").read_text()
+MUJOCO = (REPO / "docs" / "concepts" / "mujoco.md").read_text()
+
+
+def rows_of(summary):
+    return {(r["variant"], r["controller"]): r for r in summary["runs"]}
+
+
+def mm(value: float, digits: int = 3) -> str:
+    return f"{1e3 * value:.{digits}f}"
+
+
+def present(text: str, expected: list[str], where: str) -> None:
+    missing = [e for e in expected if e not in text]
+    assert missing == [], f"{where} does not say what the run measured: {missing}"
+
+
+@pytest.mark.slow
+def test_the_reproduction_page_and_the_readme_quote_the_whole_study(reproduction):
+    _, summary = reproduction
+    row = rows_of(summary)
+    ct, sl = row[("nominal", "computed_torque")], row[("nominal", "slotine_li")]
+    sliding = row[("nominal", "fine_motion_sliding")]
+    continuous = [v for v in summary["variants"] if not v.startswith("sampled")]
+    baumgarte = [row[(v, "fine_motion_baumgarte")] for v in continuous]
+    bands = [r["band_error_m"] for r in baumgarte]
+    chatter = row[("sampled 1 ms", "fine_motion_sliding")]
+    sampled = {v: row[(v, "fine_motion_sampled_sliding")] for v in ("sampled 1 ms", "sampled 2 ms")}
+    assert all(row[(v, "fine_motion_sliding")]["success"] for v in continuous)
+    assert not any(r["success"] for r in baumgarte)
+    present(
+        REPRODUCTION,
+        [
+            f"but at {ct['first_contact_s']:.3f} s, not at",
+            f"({mm(ct['max_penetration_m'])} mm deep)",
+            f"it does ({mm(sl['max_penetration_m'], 2)} mm deep), but at\n  "
+            f"{sl['first_contact_s']:.3f} s, not 0.1 s",
+            f"max |φ| = {mm(sliding['max_abs_phi_m'])} mm, no contact, torque variation "
+            f"{sliding['torque_variation_Nm']:.1f} N m against\n  "
+            f"{sl['torque_variation_Nm']:.1f} N m for Slotine{DASH}Li",
+            f"over the\n  {len(continuous)} continuous-control conditions sliding mode succeeds "
+            f"in all {len(continuous)} and Baumgarte in none",
+            f"{mm(min(bands), 2)}{DASH}{mm(max(bands), 2)} mm; it touches the mirror in "
+            f"{sum(bool(r['contact']) for r in baumgarte)} of them",
+            f"variation {chatter['torque_variation_Nm']:,.0f} N m)".replace(",", " "),
+            f"({mm(chatter['band_error_m'])} mm after 0.5 s)",
+            f"at 2 ms reaches\n  {mm(row[('sampled 2 ms', 'fine_motion_sliding')]['band_error_m'])}"
+            " mm",
+            f"at 1 ms, max |φ| = {mm(sampled['sampled 1 ms']['max_abs_phi_m'])} mm, "
+            f"{mm(sampled['sampled 1 ms']['band_error_m'])} mm after 0.5 s; at 2 ms,\n"
+            f"{mm(sampled['sampled 2 ms']['max_abs_phi_m'])} mm and "
+            f"{mm(sampled['sampled 2 ms']['band_error_m'])} mm",
+            f"Its torque variation is {sampled['sampled 1 ms']['torque_variation_Nm']:.1f} N m "
+            f"at 1 ms and\n{sampled['sampled 2 ms']['torque_variation_Nm']:.1f} N m at 2 ms "
+            f"against {sliding['torque_variation_Nm']:.1f} N m",
+            f"(Baumgarte sampled at 1 ms: "
+            f"{row[('sampled 1 ms', 'fine_motion_baumgarte')]['torque_variation_Nm']:.1f} against\n"
+            f"{row[('nominal', 'fine_motion_baumgarte')]['torque_variation_Nm']:.1f} continuous)",
+            f"the full run's (`finemotion reproduce`, {len(summary['runs'])} runs)",
+        ],
+        "docs/reproduction.md",
+    )
+    present(
+        README,
+        [
+            f"computed torque at {ct['first_contact_s']:.3f} s, not 0.3 s, and Slotine{DASH}Li at "
+            f"{sl['first_contact_s']:.2f} s, not 0.1 s",
+            f"stays within {mm(sliding['max_abs_phi_m'], 1)} mm with smooth torques",
+            f"({mm(sampled['sampled 1 ms']['max_abs_phi_m'])} mm at 1 ms, "
+            f"{mm(sampled['sampled 2 ms']['max_abs_phi_m'])} mm at 2 ms)",
+        ],
+        "README.md",
+    )
+    assert [c["verdict"] for c in summary["claims"]] == ["partly", "partly", "agrees", "partly"]
+    assert "*agrees*" in REPRODUCTION
+
+
+@pytest.mark.slow
+def test_the_mujoco_page_quotes_the_quick_study_on_both_plants(reproduction, mujoco_reproduction):
+    pinocchio, mujoco = rows_of(reproduction[1]), rows_of(mujoco_reproduction[1])
+    lines = []
+    for variant in ("nominal", "sampled 1 ms", "sampled 2 ms"):
+        for controller in ("computed_torque", "slotine_li"):
+            a, b = pinocchio[(variant, controller)], mujoco[(variant, controller)]
+            cells = [
+                f"{a['first_contact_s']:.4f} / {b['first_contact_s']:.4f}",
+                f"{mm(a['max_penetration_m'])} / {mm(b['max_penetration_m'])}",
+                f"{a['max_contact_force_N']:.0f} / {b['max_contact_force_N']:.0f}",
+                f"{mm(a['band_error_m'])} / {mm(b['band_error_m'])}",
+                f"{a['torque_variation_Nm']:.1f} / {b['torque_variation_Nm']:.1f}",
+            ]
+            lines.append(f"| {variant} / {controller} | " + " | ".join(cells) + " |")
+    present(MUJOCO, lines, "docs/concepts/mujoco.md")
+    verdicts = ", ".join(c["verdict"] for c in mujoco_reproduction[1]["claims"])
+    assert f"are the same ({verdicts})" in MUJOCO
+
+
+CAMPAIGNS = (REPO / "docs" / "concepts" / "campaigns.md").read_text()
+NAMES = {
+    "fine_motion_sliding": "fine motion + the paper's sliding mode",
+    "fine_motion_baumgarte": "fine motion + Baumgarte",
+    "fine_motion_sampled_sliding": "fine motion + the sampled-control stabilizer",
+    "slotine_li": f"Slotine{DASH}Li",
+    "computed_torque": "computed torque",
+}
+
+
+def campaign_table(name: str):
+    import pandas as pd
+
+    return pd.read_parquet(REPO / "docs" / "campaigns" / name / "results.parquet")
+
+
+def rates_of(table):
+    from finemotion.studies import wilson_interval
+
+    out = {}
+    for controller, rows in table.groupby("controller", sort=False):
+        wins, n = int(rows["success"].sum()), len(rows)
+        out[controller] = (wins, n, wilson_interval(wins, n), int((rows["contact"] == True).sum()))  # noqa: E712
+    return out
+
+
+def campaign_lines(name: str) -> list[str]:
+    """What the campaigns page and the README say of a shipped campaign's stored table."""
+    table = campaign_table(name)
+    rates = rates_of(table)
+    lines = []
+    for controller, (wins, n, (low, high), contacts) in rates.items():
+        cells = [NAMES[controller], f"{wins} / {n}", f"[{low:.3f}, {high:.3f}]", str(contacts)]
+        if name == "paper_claim_continuous":
+            band = 1e3 * table.loc[table["controller"] == controller, "band_error_m"]
+            cells.append(f"{band.min():.3g} {DASH} {band.max():.3g} (median {band.median():.2g})")
+        lines.append("| " + " | ".join(cells) + " |")
+    by = {c: rows for c, rows in table.groupby("controller")}
+    elbow = table["robot.q_guess[1]"] > 0  # elbow down: q2 > 0
+    if name == "paper_claim":
+        sliding, sampled = by["fine_motion_sliding"], by["fine_motion_sampled_sliding"]
+        ct, baumgarte = by["computed_torque"], by["fine_motion_baumgarte"]
+        rate = {
+            p: 100 * sliding.loc[sliding["control_period"] == p, "success"].mean()
+            for p in (1e-3, 2e-3)
+        }
+        ct_down = 100 * ct.loc[elbow[ct.index], "success"].mean()
+        ct_up = 100 * ct.loc[~elbow[ct.index], "success"].mean()
+        band = 1e3 * baumgarte["band_error_m"]
+        lines += [
+            f"(its band error is {band.min():.2g}{DASH}{band.max():.3g} mm, "
+            f"median {band.median():.2g} mm)",
+            f"{rate[1e-3]:.1f} % success at\n  1 ms and {rate[2e-3]:.0f} % at 2 ms",
+            f"(band error at most {1e3 * sampled['band_error_m'].max():.3f} mm)",
+            f"(band error at most {1e3 * ct['band_error_m'].max():.2f} mm)",
+            f"in {100 * ct['contact'].mean():.0f} % of the conditions",
+            f"({ct_down:.0f} % success elbow down,\n  {ct_up:.0f} % elbow up)",
+        ]
+    else:
+        baumgarte = by["fine_motion_baumgarte"]
+        up = 100 * baumgarte.loc[~elbow[baumgarte.index], "contact"].mean()
+        down = 100 * baumgarte.loc[elbow[baumgarte.index], "contact"].mean()
+        sliding = rates["fine_motion_sliding"]
+        lines += [
+            f"it touched the mirror in {up:.0f} % of the\nelbow-up conditions and {down:.0f} % "
+            "of the elbow-down ones",
+            f"Baumgarte's method failed in {len(baumgarte) - int(baumgarte['success'].sum())}",
+            f"With at most {sliding[1] - sliding[0]} failures in {sliding[1]}, the\nsliding mode's "
+            f"failure rate in this population is below {100 * (1 - sliding[2][0]):.1f} % at 95 % "
+            "confidence",
+        ]
+    return lines
+
+
+@pytest.mark.parametrize("name", ["paper_claim", "paper_claim_continuous"])
+def test_the_campaigns_page_quotes_the_stored_tables(name):
+    present(CAMPAIGNS, campaign_lines(name), "docs/concepts/campaigns.md")
+    report = (REPO / "docs" / "campaigns" / name / "report.md").read_text()
+    for controller, (wins, n, (low, high), contacts) in rates_of(campaign_table(name)).items():
+        assert (
+            f"| {controller} | {n} | {wins} | {wins / n:.3f} | [{low:.3f}, {high:.3f}] | "
+            f"{contacts} |" in report
+        )
+    assert f"`finemotion campaign {name}" in CAMPAIGNS
+
+
+def test_the_readme_quotes_the_stored_campaigns():
+    continuous = rates_of(campaign_table("paper_claim_continuous"))
+    sampled = rates_of(campaign_table("paper_claim"))
+    present(
+        README,
+        [
+            f"paper's sliding mode keeps the tool in the band\nin "
+            f"{continuous['fine_motion_sliding'][0]} of {continuous['fine_motion_sliding'][1]} and "
+            f"Baumgarte in {continuous['fine_motion_baumgarte'][0]}",
+            f"sampled at 1 or 2 ms the paper's sliding\nmode succeeds in "
+            f"{sampled['fine_motion_sliding'][0]} "
+            f"and the sampled-control stabilizer in {sampled['fine_motion_sampled_sliding'][0]}",
+        ],
+        "README.md",
+    )
+
+
+IDENTIFICATION = (REPO / "docs" / "concepts" / "identification.md").read_text()
+
+
+def sci(value: float) -> str:
+    """``8.5e-6``: one decimal, no zero-padded exponent (as the docs write it)."""
+    mantissa, exponent = f"{value:.1e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+@pytest.mark.slow
+def test_the_consistent_adaptation_table_is_what_the_runs_give():
+    import numpy as np
+    from helpers import smallest_pseudo_inertia_eigenvalue, study
+
+    import finemotion as fm
+
+    scenario = study("paper_study", duration=1.5).scenario
+    setup = fm.studies.build_setup(scenario)
+    gains = scenario.section("gains")
+    cells = {}
+    for consistent in (False, True):
+        controller = fm.FineMotionController(
+            setup.model,
+            setup.task,
+            setup.trajectory,
+            Kd=gains["Kd"],
+            Gamma=gains["Gamma"],
+            alpha=gains["alpha"],
+            lambda_d=gains["lambda_d"],
+            stabilizer=fm.BaumgarteStabilizer(10.0, 50.0),
+            physically_consistent=consistent,
+        )
+        r = fm.simulate(
+            fm.FreePlant(setup.true_arm), controller, duration=1.5, dt=2.5e-4, q0=setup.q0
+        )
+        assert r.status == "completed"
+        eig = np.array([smallest_pseudo_inertia_eigenvalue(th, 2) for th in r.theta_hat])
+        cells[consistent] = (eig, r.max_abs_phi(), np.abs(r.joint_error[-1]).max(), r.t)
+    (eig, phi, error, t), (eig_c, phi_c, error_c, _) = cells[False], cells[True]
+    minus = "\N{MINUS SIGN}"
+    first = t[np.argmax(eig < 0.0)]
+    present(
+        IDENTIFICATION,
+        [
+            "| smallest pseudo-inertia eigenvalue | "
+            + f"{eig.min():.2f}".replace("-", minus)
+            + f" (below zero from {1e3 * first:.0f} ms) | {sci(eig_c.min())} |",
+            f"| max \\|phi\\| | {1e3 * phi:.0f} mm | {1e3 * phi_c:.1f} mm |",
+            f"| final joint error, max over the joints | {sci(error)} rad | {sci(error_c)} rad |",
+        ],
+        "docs/concepts/identification.md",
+    )
+    # The Panda, with the UR5's gain: plain adaptation loses the model, the option diverges.
+    scenario = study("panda_pillar_nozzle").scenario
+    setup = fm.studies.build_setup(scenario)
+    ends = {}
+    for consistent in (False, True):
+        controller = fm.FineMotionController(
+            setup.model,
+            setup.task,
+            setup.trajectory,
+            Kd=10.0,
+            Gamma=0.5,
+            alpha=10.0,
+            lambda_d=10.0,
+            stabilizer=fm.SampledSlidingModeStabilizer(10.0, 50.0, 10.0, 1e-3),
+            physically_consistent=consistent,
+        )
+        r = fm.simulate(
+            fm.FreePlant(setup.true_arm),
+            controller,
+            duration=3.0,
+            dt=5e-4,
+            q0=setup.q0,
+            control_period=1e-3,
+        )
+        ends[consistent] = (r.status, r.t[-1])
+    assert ends[False][0] == "indefinite_model"
+    assert ends[True][0] == "diverged"
+    present(
+        IDENTIFICATION,
+        [
+            f"plain adaptation ends at {ends[False][1]:.2f} s with\n`indefinite_model`",
+            f"the run still ends at\n{ends[True][1]:.2f} s, as `diverged`",
+        ],
+        "docs/concepts/identification.md",
+    )
