@@ -82,17 +82,15 @@ class Plant(ABC):
         :meth:`acceleration` (:func:`~finemotion.integration.rk4_step`), with the
         multiplier and contact force at the step's start."""
         nq = self._nq
-        first: list[FloatArray] = []
+        a1, multiplier = self.acceleration(t, q, v, tau)
+        contact = self.contact_force()
 
         def rate(time: float, y: FloatArray) -> FloatArray:
             v_k = y[nq:]
-            a, multiplier = self.acceleration(time, y[:nq], v_k, tau)
-            if not first:
-                first.extend((multiplier, self.contact_force()))
-            return np.concatenate((v_k, a))
+            return np.concatenate((v_k, self.acceleration(time, y[:nq], v_k, tau)[0]))
 
-        y = rk4_step(rate, t, np.concatenate((q, v)), h, self._add)
-        return PlantStep(y[:nq], y[nq:], first[0], first[1])
+        y = rk4_step(rate, t, np.concatenate((q, v)), h, self._add, k1=np.concatenate((v, a1)))
+        return PlantStep(y[:nq], y[nq:], multiplier, contact)
 
     def _add(self, y: FloatArray, dy: FloatArray) -> FloatArray:
         """``(q, v) (+) (dq, dv)``: ``pin.integrate`` on the positions of continuous joints."""

@@ -263,12 +263,11 @@ def reproduce(
     written: list[str] = []
     write_text(report, _report(result, summary, written))
     if figures:
+        index = {variant: i for i, variant in enumerate(study.variants)}
         runs = {
-            label: result.results[(row["condition"], controller)]
+            label: result.results[(index[variant], controller)]
             for (variant, controller), label in _KEPT.items()
-            if variant in study.variants
-            and (row := result.row(controller, variant))
-            and (row["condition"], controller) in result.results
+            if (index.get(variant), controller) in result.results
         }
         for name, needs, draw in _FIGURES:
             missing = [label for label in needs if label not in runs]
