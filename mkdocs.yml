@@ -53,6 +53,9 @@ nav:
       - The report of a run: report/report.md
       - "The paper's claim at scale, sampled": campaigns/paper_claim/report.md
       - "The paper's claim at scale, continuous": campaigns/paper_claim_continuous/report.md
+  - On real hardware:
+      - What the hardware does to the claim: real_hardware.md
+      - "The campaign's report": campaigns/paper_claim_realistic/report.md
   - Bring your own URDF arm: own_arm.md
   - Arm zoo: zoo.md
   - API reference: api.md

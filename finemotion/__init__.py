@@ -62,7 +62,7 @@ from finemotion.errors import (
     URDFNotFoundError,
     URDFParseError,
 )
-from finemotion.hardware import Hardware
+from finemotion.hardware import Hardware, VelocityObserver
 from finemotion.identification import ExcitationData, Identification, identify, record_excitation
 from finemotion.kinematics import ToolKinematics, solve_newton
 from finemotion.plants import ConstrainedPlant, FreePlant, MujocoPlant, Plant, PlantStep, Push
@@ -202,6 +202,7 @@ __all__ = [
     "UnknownRobotError",
     "UnmodelledFrictionWarning",
     "UnstableGainWarning",
+    "VelocityObserver",
     "WaveSurface",
     "__version__",
     "arc_on_sphere",

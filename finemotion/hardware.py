@@ -13,9 +13,11 @@ Sensing, in this order, at each control instant:
   (revolute and continuous joints; a prismatic joint reads ``counts`` per metre);
 - additive position noise, ``q_m = q_e + n``, ``n ~ N(0, sigma_q^2)``;
 - the velocity the controller sees: ``'exact'`` (the true ``v``), ``'difference'``
-  (``v_m[k] = (q_m[k] - q_m[k-1]) / T``) or ``'filtered'`` (that difference through a
+  (``v_m[k] = (q_m[k] - q_m[k-1]) / T``), ``'filtered'`` (that difference through a
   first-order low-pass filter of cutoff ``f_c``:
-  ``v_f[k] = v_f[k-1] + a (v_m[k] - v_f[k-1])``, ``a = 1 - exp(-2 pi f_c T)``);
+  ``v_f[k] = v_f[k-1] + a (v_m[k] - v_f[k-1])``, ``a = 1 - exp(-2 pi f_c T)``) or
+  ``'observer'`` (a :class:`VelocityObserver`: the controller's model predicts the
+  motion under the command it sent, and the encoder corrects the prediction);
 - a delay of ``d`` whole control periods: the controller at ``t_k`` sees the measurement
   of ``t_{k-d}`` (the first ``d`` instants see the first measurement).
 
@@ -55,9 +57,9 @@ from finemotion.controllers.design import effective_inertia
 from finemotion.errors import ConfigError
 from finemotion.robot import Robot
 
-__all__ = ["PRESETS", "VELOCITY_ESTIMATES", "Hardware", "hardware_preset"]
+__all__ = ["PRESETS", "VELOCITY_ESTIMATES", "Hardware", "VelocityObserver", "hardware_preset"]
 
-VELOCITY_ESTIMATES = ("exact", "difference", "filtered")
+VELOCITY_ESTIMATES = ("exact", "difference", "filtered", "observer")
 """What the controller sees as the joint velocity."""
 
 
@@ -68,8 +70,10 @@ class Hardware:
     Attributes:
         counts_per_revolution: encoder counts per revolution (``None``: exact positions).
         position_noise: standard deviation of the measured position's noise [rad].
-        velocity: ``'exact'``, ``'difference'`` or ``'filtered'`` (see the module).
-        velocity_cutoff: the filter's cutoff frequency [Hz] (used by ``'filtered'`` only).
+        velocity: ``'exact'``, ``'difference'``, ``'filtered'`` or ``'observer'`` (see the
+            module).
+        velocity_cutoff: the filter's cutoff frequency, or the observer's bandwidth [Hz]
+            (used by ``'filtered'`` and ``'observer'``).
         delay_periods: the measurement's delay, in whole control periods, >= 0.
         torque_noise: standard deviation of the applied torque's noise, a scalar or (nv,)
             [N m].
@@ -112,9 +116,10 @@ class Hardware:
                 name="velocity",
                 value=self.velocity,
             )
-        if self.velocity == "filtered" and self.velocity_cutoff is None:
+        if self.velocity in ("filtered", "observer") and self.velocity_cutoff is None:
             raise ConfigError(
-                "velocity='filtered' needs velocity_cutoff, the filter's cutoff [Hz]",
+                f"velocity={self.velocity!r} needs velocity_cutoff, the "
+                f"{'filter' if self.velocity == 'filtered' else 'observer'}'s bandwidth [Hz]",
                 name="velocity_cutoff",
                 value=self.velocity_cutoff,
             )
@@ -162,6 +167,57 @@ def _per_joint(value: Any, nv: int, name: str, *, allow_zero: bool = True) -> Fl
     return a
 
 
+class VelocityObserver:
+    """A second-order velocity observer on the encoder, driven by the model's acceleration.
+
+    Between two control instants the observer predicts the motion under the acceleration
+    ``a`` the controller's model gives for the command it sent (held over the period),
+    then corrects with the encoder's reading ``y``::
+
+        q^- = q_hat + T v_hat + T^2 / 2 a          v^- = v_hat + T a
+        r = y - q^-
+        q_hat = q^- + alpha r                      v_hat = v^- + (beta / T) r
+
+    Where ``a`` is the true acceleration, the error ``(e_q, e_v)`` obeys
+    ``e_q' = (1 - alpha)(e_q + T e_v)``, ``e_v' = e_v - (beta / T)(e_q + T e_v)``, whose
+    characteristic polynomial ``z^2 - (2 - alpha - beta) z + (1 - alpha)`` has the double
+    root ``p = exp(-2 pi f_o T)`` for ``alpha = 1 - p^2``, ``beta = (1 - p)^2``. Unlike the
+    low-pass filter it has no lag on a motion its model predicts; what the model gets wrong
+    (the payload, friction) leaves an error of about ``T delta_a / beta``.
+
+    Args:
+        period: the control period ``T`` [s].
+        bandwidth: ``f_o`` [Hz], > 0.
+    """
+
+    def __init__(self, period: float, bandwidth: float) -> None:
+        self.period = check.positive(period, "period")
+        self.bandwidth = check.positive(bandwidth, "bandwidth")
+        p = math.exp(-2.0 * math.pi * self.bandwidth * self.period)
+        self.pole = p
+        self.alpha = 1.0 - p * p
+        self.beta = (1.0 - p) ** 2
+        self.position: FloatArray | None = None
+        self.velocity: FloatArray | None = None
+
+    def start(self, y: FloatArray, velocity: FloatArray) -> None:
+        """Start at the reading ``y`` with the velocity ``velocity``."""
+        self.position, self.velocity = y.copy(), velocity.copy()
+
+    def update(self, y: FloatArray, acceleration: FloatArray) -> FloatArray:
+        """The velocity estimate after the reading ``y``; ``acceleration`` is the model's
+        over the period just ended."""
+        if self.position is None or self.velocity is None:
+            raise RuntimeError("VelocityObserver.update before start")
+        T = self.period
+        predicted_q = self.position + T * self.velocity + (0.5 * T * T) * acceleration
+        predicted_v = self.velocity + T * acceleration
+        r = y - predicted_q
+        self.position = predicted_q + self.alpha * r
+        self.velocity = predicted_v + (self.beta / T) * r
+        return self.velocity
+
+
 @dataclass
 class HardwareLoop:
     """One run's hardware state: the measurement history, the filter, the held torques."""
@@ -169,6 +225,7 @@ class HardwareLoop:
     hardware: Hardware
     robot: Robot
     period: float
+    model: Robot | None = None
     rng: np.random.Generator = field(init=False)
     step_q: FloatArray = field(init=False)
     limits: FloatArray | None = field(init=False)
@@ -221,6 +278,16 @@ class HardwareLoop:
             )
         self._angles: list[FloatArray] = []
         self._filtered: FloatArray | None = None
+        self._observer: VelocityObserver | None = None
+        if h.velocity == "observer":
+            if self.model is None:
+                raise ConfigError(
+                    "velocity='observer' needs the controller's model (HardwareLoop model=)",
+                    name="velocity",
+                    value=h.velocity,
+                )
+            self._observer = VelocityObserver(self.period, float(h.velocity_cutoff or 0.0))
+        self._sent: FloatArray | None = None
         self._measured: list[tuple[FloatArray, FloatArray]] = []
         self._last_tau: FloatArray | None = None
         self.applied: FloatArray | None = None
@@ -240,6 +307,8 @@ class HardwareLoop:
         self._angles.append(angles)
         if h.velocity == "exact":
             v_m = v.copy()
+        elif self._observer is not None:
+            v_m = self._observed(angles)
         else:
             v_m = (angles - previous) / self.period
             if h.velocity == "filtered":
@@ -253,11 +322,28 @@ class HardwareLoop:
         self._measured.append((q_m, v_m))
         return self._measured[max(0, len(self._measured) - 1 - h.delay_periods)]
 
+    def _observed(self, angles: FloatArray) -> FloatArray:
+        observer, model = self._observer, self.model
+        assert observer is not None
+        assert model is not None
+        if observer.velocity is None or self._sent is None:
+            observer.start(angles, np.zeros_like(angles))  # the arm starts at rest
+            return observer.velocity.copy()  # type: ignore[union-attr]
+        assert observer.position is not None
+        q_hat = observer.position
+        if model.nq != model.nv:
+            q_hat = model.configuration_from_angles(q_hat)
+        acceleration = model.forward_dynamics(q_hat, observer.velocity, self._sent)
+        return observer.update(angles, acceleration).copy()
+
     # ------------------------------------------------------------------ actuation
 
     def command(self, tau: FloatArray) -> FloatArray:
         """The torque the actuators aim at for this period, from the controller's command."""
         out = tau.copy()
+        if self._observer is not None:  # what the controller knows it sent: clipped, no noise
+            sent = tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
+            self._sent = sent.copy()
         if np.any(self.torque_sigma > 0.0):
             out = out + self.torque_sigma * self.rng.standard_normal(out.size)
         if self.rate is not None and self._last_tau is not None:

@@ -32,6 +32,7 @@ __all__ = [
     "plot_outcomes",
     "plot_parameters",
     "plot_success_rates",
+    "plot_task_sweeps",
     "plot_torques",
     "plot_tracking_error",
 ]
@@ -49,7 +50,18 @@ _PALETTE = {
 
 def controller_colours(labels: list[str]) -> dict[str, str]:
     """A fixed colour per controller (by run name prefix), then matplotlib's cycle."""
-    cycle = ["#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
+    cycle = [
+        "#8c564b",
+        "#e377c2",
+        "#7f7f7f",
+        "#bcbd22",
+        "#17becf",
+        "#393b79",
+        "#637939",
+        "#843c39",
+        "#7b4173",
+        "#000000",
+    ]
     colours = {}
     spare = iter(cycle * 4)
     for label in labels:
@@ -265,6 +277,57 @@ def plot_outcomes(result: StudyResult, parameters: list[str]) -> Figure:
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=7, markerscale=2)
     fig.tight_layout()
+    return fig
+
+
+def plot_task_sweeps(result: StudyResult) -> Figure:
+    """Success rate against each level a task sweeps, one panel per task (a campaign with
+    ``[tasks]``), one line per controller, with 95 % Wilson intervals as bands.
+
+    The levels are evenly spaced on the x axis and labelled with their values.
+    """
+    import matplotlib.pyplot as plt
+
+    from finemotion.studies.report import level, swept_keys
+    from finemotion.studies.runner import wilson_interval
+
+    study = result.study
+    panels = [(task, key) for task in study.tasks for key in swept_keys(task)]
+    if not panels:
+        raise ValueError(f"campaign {study.name!r} has no task that sweeps a choice of numbers")
+    table = result.table
+    names = list(study.controllers)
+    colours = controller_colours(names)
+    columns = min(5, len(panels))
+    rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.3 * columns, 2.9 * rows), squeeze=False)
+    for ax, (task, key) in zip(axes.flat, panels, strict=False):
+        mine = table[table["task"] == task.name]
+        levels = sorted(mine[key].dropna().unique().tolist())
+        x = np.arange(len(levels))
+        for name in names:
+            runs = mine[mine["controller"] == name]
+            counts = [
+                (int(runs.loc[runs[key] == v, "success"].sum()), int((runs[key] == v).sum()))
+                for v in levels
+            ]
+            rate = np.array([w / n if n else np.nan for w, n in counts])
+            low, high = np.array([wilson_interval(w, n) for w, n in counts]).T
+            ax.plot(x, rate, marker="o", markersize=3, color=colours[name], label=name)
+            ax.fill_between(x, low, high, color=colours[name], alpha=0.12, linewidth=0)
+        ax.set_xticks(x, [level(v) for v in levels], fontsize=7)
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_title(task.name, fontsize=9)
+        ax.set_xlabel(key.split(".")[-1], fontsize=8)
+        ax.set_ylabel("success rate", fontsize=8)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_visible(False)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    ncol = min(4, len(names))
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    legend_rows = -(-len(names) // ncol)
+    height = 2.9 * rows  # inches; a legend row takes about 0.3 in
+    fig.tight_layout(rect=(0, min(0.4, (0.3 * legend_rows + 0.2) / height), 1, 1))
     return fig
 
 

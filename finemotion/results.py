@@ -258,11 +258,18 @@ class SimulationResult:
         """``|x - x_desired|`` at the last sample [m]."""
         return float(np.linalg.norm(self.cartesian_error[-1])) if self.t.size else float("nan")
 
+    @property
+    def joint_torque(self) -> FloatArray:
+        """The torque the arm received (T, nv): ``tau_applied`` through a hardware model,
+        else the controller's ``tau``."""
+        return self.tau_applied if self.tau_applied.size else self.tau
+
     def rms_torque(self) -> FloatArray:
-        """Root-mean-square torque per joint [N m], shape (nv,) (NaN without samples)."""
+        """Root-mean-square torque the arm received, per joint [N m], shape (nv,) (NaN
+        without samples); through a hardware model, the applied torque, not the command."""
         if not self.t.size:
             return np.full(self.tau.shape[1], np.nan)
-        return np.sqrt(np.mean(self.tau**2, axis=0))
+        return np.sqrt(np.mean(self.joint_torque**2, axis=0))
 
     def max_contact_force(self) -> float:
         """The largest contact force the real object exerted on the tool [N] (0 if none)."""
@@ -274,9 +281,11 @@ class SimulationResult:
         """Total variation of the torques, ``sum_k |tau_{k+1} - tau_k|_1`` [N m].
 
         Small for smooth torques, large for chattering ones; compare runs logged at the
-        same period.
+        same period. Through a hardware model, of the applied torque.
         """
-        return float(np.abs(np.diff(self.tau, axis=0)).sum()) if self.t.size > 1 else 0.0
+        if self.t.size <= 1:
+            return 0.0
+        return float(np.abs(np.diff(self.joint_torque, axis=0)).sum())
 
     def _require_surface(self, metric: str) -> None:
         if not self.measured:

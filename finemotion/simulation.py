@@ -201,7 +201,7 @@ def simulate(
     bar = _progress(progress, n_steps)
     devices = None
     if hardware is not None and control_period is not None:  # checked above: both or neither
-        devices = HardwareLoop(hardware, robot, float(control_period))
+        devices = HardwareLoop(hardware, robot, float(control_period), model=controller.model)
     try:
         if devices is not None:
             loop.run_hardware(times, q, v, z, dt, substeps, log, bar, devices)

@@ -174,8 +174,11 @@ def test_hardware_needs_sampled_control_and_names_its_options(paper_task):
             q0=paper_task.trajectory.evaluate(0.0).q,
             hardware=fm.Hardware(delay_periods=1),
         )
-    with pytest.raises(fm.ConfigError, match=r"velocity must be one of \('exact', 'difference'"):
-        fm.Hardware(velocity="observer")
+    with pytest.raises(
+        fm.ConfigError,
+        match=r"velocity must be one of \('exact', 'difference', 'filtered', 'observer'\)",
+    ):
+        fm.Hardware(velocity="kalman")
     with pytest.raises(fm.ConfigError, match="velocity_cutoff"):
         fm.Hardware(velocity="filtered")
     with pytest.raises(fm.ConfigError, match="delay_periods must be a whole number"):
@@ -213,7 +216,9 @@ def test_a_scenario_turns_the_hardware_on_and_a_campaign_varies_it():
     assert result.q_measured.shape == result.q.shape
     with pytest.raises(fm.ConfigError, match=r"\[hardware\] key 'delay_periods' must be a whole"):
         study("paper_mirror", **{"hardware.delay_periods": 0.5})
-    with pytest.raises(fm.ConfigError, match=r"'exact', 'difference' or 'filtered'"):
+    with pytest.raises(fm.ConfigError, match=r"'exact', 'difference', 'filtered' or 'observer'"):
+        study("paper_mirror", **{"hardware.velocity": "kalman"})
+    with pytest.raises(fm.ConfigError, match=r"velocity='observer' needs velocity_cutoff"):
         study("paper_mirror", **{"hardware.velocity": "observer"})
     campaign = fm.studies.parse_study(
         {
@@ -252,6 +257,7 @@ def test_the_presets_are_the_figures_the_docs_cite_and_what_they_do_to_the_desig
     instants = round(1.5 / 1e-3)
     assert result.hardware_events["rate_limit"] > 0.95 * instants  # measured 1497 of 1500
     assert result.first_contact_time() is not None  # measured 0.18 s
-    assert (
-        "the command is\nrate-limited at almost every instant and the tool hits the table" in page
-    )
+    # What it means for the band is the campaign's ("On real hardware").
+    assert "[On real hardware](../real_hardware.md)" in page
+    real = (REPO / "docs" / "real_hardware.md").read_text()
+    assert "four times the Panda's\n  published 1000 N m/s on the Panda" in real

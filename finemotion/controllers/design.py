@@ -339,12 +339,22 @@ def design_poles(control_period: float | None) -> tuple[float, float]:
     return (-_POLE_GAINS[0] / T, -_POLE_GAINS[1] / T)
 
 
-def design_stabilizer(control_period: float | None) -> SampledSlidingModeStabilizer:
+def design_stabilizer(
+    control_period: float | None, *, compensation: float = 1.0, delay_periods: int = 0
+) -> SampledSlidingModeStabilizer:
     """The sampled sliding-mode stabilizer at the period (:data:`CONTINUOUS_PERIOD` when
-    continuous), ``a = nu = min(10, 0.1 / T)`` [1/s], ``b = 50`` m/s^2."""
+    continuous), ``a = nu = min(10, 0.1 / T)`` [1/s], ``b = 50`` m/s^2; ``compensation``
+    and ``delay_periods`` are the stabilizer's options."""
     T = design_period(control_period)
     slope = min(_STABILIZER_RATE, 0.1 / T)
-    return SampledSlidingModeStabilizer(slope, _STABILIZER_SWITCHING, slope, period=T)
+    return SampledSlidingModeStabilizer(
+        slope,
+        _STABILIZER_SWITCHING,
+        slope,
+        period=T,
+        compensation=compensation,
+        delay_periods=delay_periods,
+    )
 
 
 def _fastest_adaptation(

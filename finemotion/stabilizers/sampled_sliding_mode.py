@@ -32,12 +32,25 @@ class SampledSlidingModeStabilizer(Stabilizer):
        and the law subtracts ``compensation * d_hat``. This removes the slowly varying
        model error that the softer layer would otherwise leave as a ``phi`` offset.
 
-    The law::
+    3. **Delay compensation** (``delay_periods = d > 0``, beyond the paper). When the
+       measurement arrives ``d`` periods late, the law sees ``phi[k-d]`` and
+       ``phi_dot[k-d]``, and its discrete loop of gain ``loop_gain`` loses its margin (with
+       ``d = 3`` a gain of 0.5 is unstable). The stabilizer knows the ``d`` commands it
+       has sent since, so it predicts the present through the held double integrator
+       ``phi_dd = u + d_hat`` (a Smith predictor), for ``j = d, ..., 1``::
+
+           phi     <- phi + T phi_dot + T^2 / 2 (u[k-j] + c d_hat)
+           phi_dot <- phi_dot + T (u[k-j] + c d_hat)
+
+       and the disturbance estimate pairs the measured change with the command that
+       caused it, ``d_hat = (phi_dot_m[k] - phi_dot_m[k-1]) / T - u[k-1-d]``.
+
+    The law, on the predicted ``phi`` and ``phi_dot`` (the measured ones when ``d = 0``)::
 
         S = phi_dot + nu phi
-        u = -a phi_dot - b sat(S / eps) - compensation d_hat
+        u = -a phi_dot - b sat(S / eps) - c d_hat          (c: compensation)
 
-    The state holds ``(phi_dot[k-1], u[k-1])`` per component. Its rate is
+    The state holds ``(phi_dot_m[k-1], u[k-1], ..., u[k-1-d])`` per component. Its rate is
     ``(new - old) / T``, so the simulation's one Euler step per period stores the new
     values exactly; under continuous control the same rate is a first-order memory of
     time constant ``T``.
@@ -49,9 +62,8 @@ class SampledSlidingModeStabilizer(Stabilizer):
         period: the control period ``T`` [s].
         loop_gain: ``b T / eps``, in (0, 1].
         compensation: weight of the disturbance estimate, in [0, 1] (0: layer only).
+        delay_periods: the measurement's delay the law predicts across, in whole periods.
     """
-
-    state_size = 2
 
     def __init__(
         self,
@@ -62,6 +74,7 @@ class SampledSlidingModeStabilizer(Stabilizer):
         *,
         loop_gain: float = 0.5,
         compensation: float = 1.0,
+        delay_periods: int = 0,
     ) -> None:
         self.a = check.positive(a, "a", allow_zero=True)
         self.b = check.positive(b, "b")
@@ -81,6 +94,14 @@ class SampledSlidingModeStabilizer(Stabilizer):
                 name="compensation",
                 value=compensation,
             )
+        if not (isinstance(delay_periods, int) and delay_periods >= 0):
+            raise ConfigError(
+                f"delay_periods must be a whole number >= 0, got {delay_periods!r}",
+                name="delay_periods",
+                value=delay_periods,
+            )
+        self.delay_periods = delay_periods
+        self.state_size = 2 + delay_periods
         self.boundary_layer = self.b * self.period / self.loop_gain
         self._inverse_layer = 1.0 / self.boundary_layer
         self._inverse_period = 1.0 / self.period
@@ -88,18 +109,47 @@ class SampledSlidingModeStabilizer(Stabilizer):
     def evaluate(
         self, phi: FloatArray, phi_dot: FloatArray, state: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        m = phi.size
-        previous_rate, previous_u = state[:m], state[m:]
-        d_hat = (phi_dot - previous_rate) * self._inverse_period - previous_u
+        m, delay = phi.size, self.delay_periods
+        previous_rate = state[:m]
+        # u[k-1-delay]: the command that drove the change between the last two measurements.
+        cause = state[(1 + delay) * m : (2 + delay) * m]
+        d_hat = (phi_dot - previous_rate) * self._inverse_period - cause
         d_hat = np.minimum(np.maximum(d_hat, -self.b), self.b)
+        measured_rate = phi_dot
+        if delay:
+            phi, phi_dot = self.predict(phi, phi_dot, state[m:], self.compensation * d_hat)
         s = (phi_dot + self.nu * phi) * self._inverse_layer
         u = (
             -self.a * phi_dot
             - self.b * np.minimum(np.maximum(s, -1.0), 1.0)
             - self.compensation * d_hat
         )
-        rate = (np.concatenate((phi_dot, u)) - state) * self._inverse_period
+        if delay:
+            new = np.concatenate((measured_rate, u, state[m : (1 + delay) * m]))
+        else:
+            new = np.concatenate((measured_rate, u))
+        rate = (new - state) * self._inverse_period
         return u, rate
+
+    def predict(
+        self, phi: FloatArray, phi_dot: FloatArray, commands: FloatArray, d_hat: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``phi`` and ``phi_dot`` now, from a measurement ``delay_periods`` old.
+
+        Args:
+            phi: the delayed measurement's ``phi`` (m,).
+            phi_dot: the delayed measurement's ``phi_dot`` (m,).
+            commands: ``(u[k-1], ..., u[k-1-d])`` concatenated, newest first; the first
+                ``d`` are the commands sent since the measurement was taken.
+            d_hat: the acceleration the commands do not explain (m,).
+        """
+        m, period = phi.size, self.period
+        phi, phi_dot = phi.copy(), phi_dot.copy()
+        for j in range(self.delay_periods, 0, -1):
+            acceleration = commands[(j - 1) * m : j * m] + d_hat
+            phi += period * phi_dot + 0.5 * period * period * acceleration
+            phi_dot += period * acceleration
+        return phi, phi_dot
 
     def rate(self) -> float:
         """Its memory's rate ``1 / period`` (the layer's ``loop_gain / period`` is slower),
@@ -115,11 +165,13 @@ class SampledSlidingModeStabilizer(Stabilizer):
             "period": self.period,
             "loop_gain": self.loop_gain,
             "compensation": self.compensation,
+            "delay_periods": self.delay_periods,
             "boundary_layer": self.boundary_layer,
         }
 
     def __repr__(self) -> str:
         return (
             f"SampledSlidingModeStabilizer(a={self.a}, b={self.b}, nu={self.nu}, "
-            f"period={self.period}, loop_gain={self.loop_gain}, compensation={self.compensation})"
+            f"period={self.period}, loop_gain={self.loop_gain}, compensation={self.compensation}, "
+            f"delay_periods={self.delay_periods})"
         )

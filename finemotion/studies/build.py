@@ -13,7 +13,7 @@ import json
 import math
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,8 +28,9 @@ from finemotion.controllers import (
     FineMotionController,
     SlotineLiController,
 )
+from finemotion.controllers.design import design_stabilizer
 from finemotion.errors import ConfigError
-from finemotion.hardware import Hardware, hardware_preset
+from finemotion.hardware import Hardware, HardwareLoop, hardware_preset
 from finemotion.kinematics import solve_newton
 from finemotion.plants import Plant, Push, true_plant
 from finemotion.robot import Robot, paper_arm
@@ -312,6 +313,17 @@ def check_against_robot(scenario: Scenario, where: str) -> None:
                 name=key,
                 value=value,
             )
+    hardware = build_hardware(scenario)
+    if hardware is not None:
+        period = v[""]["control_period"] or 1e-3  # simulate refuses hardware without one
+        try:
+            HardwareLoop(hardware, robot, period, model=robot)
+        except ConfigError as e:
+            raise ConfigError(
+                f"{where}: [hardware] on {robot.name} (nv = {robot.nv}): {e}",
+                name=e.name,
+                value=e.value,
+            ) from e
 
 
 # ---------------------------------------------------------------------- the setup
@@ -429,7 +441,13 @@ def _reach(robot: Robot, q: FloatArray, target: FloatArray) -> FloatArray:
 
 def _sampled_sliding_mode(s: dict[str, Any], period: float | None) -> Stabilizer:
     return SampledSlidingModeStabilizer(
-        s["a"], s["b"], s["nu"], period or s["period"], loop_gain=s["loop_gain"]
+        s["a"],
+        s["b"],
+        s["nu"],
+        period or s["period"],
+        loop_gain=s["loop_gain"],
+        compensation=s["compensation"],
+        delay_periods=s["delay_periods"],
     )
 
 
@@ -444,13 +462,31 @@ _STABILIZERS: dict[str, Callable[[dict[str, Any], float | None], Stabilizer]] = 
 }
 
 
+_SAMPLED_DEFAULTS = {"compensation": 1.0, "delay_periods": 0}
+
+
 def build_stabilizer(scenario: Scenario) -> Stabilizer | None:
     """The scenario's constraint stabilizer (the sampled one at the control period, or at
     ``[stabilizer] period`` under continuous control); ``None`` when the scenario names
     no kind, for the controller to design it."""
-    s = scenario.values["stabilizer"]
+    s = dict(scenario.values["stabilizer"])
+    if s["delay_periods"] == "hardware":
+        hardware = build_hardware(scenario)
+        s["delay_periods"] = 0 if hardware is None else hardware.delay_periods
+    options = {"compensation": s["compensation"], "delay_periods": s["delay_periods"]}
+    changed = [k for k, v in options.items() if v != _SAMPLED_DEFAULTS[k]]
     if s["kind"] is None:
-        return None
+        # The designed stabilizer, with the options given.
+        return (
+            design_stabilizer(scenario.values[""]["control_period"], **options) if changed else None
+        )
+    if changed and s["kind"] != "sampled_sliding_mode":
+        raise ConfigError(
+            f"[stabilizer] {changed[0]} is an option of kind 'sampled_sliding_mode', not "
+            f"{s['kind']!r}",
+            name=f"stabilizer.{changed[0]}",
+            value=options[changed[0]],
+        )
     return _STABILIZERS[s["kind"]](s, scenario.values[""]["control_period"])
 
 
@@ -525,21 +561,59 @@ def build_controller(kind: str, scenario: Scenario, setup: Setup) -> Controller:
     return builder(scenario, setup)
 
 
+_HARDWARE_SCALES = ("preset", "friction_scale", "torque_limit_scale", "torque_rate_scale")
+
+
 def build_hardware(scenario: Scenario) -> Hardware | None:
     """The scenario's ``[hardware]`` (sensing, actuation, unmodelled friction), or ``None``
     when it turns no effect on. With ``preset``, the preset's fields, then the keys the
-    scenario gives."""
+    scenario gives; ``friction_scale`` then multiplies the friction levels,
+    ``torque_limit_scale`` the torque limits and ``torque_rate_scale`` the torque-rate
+    limit."""
     values = dict(scenario.values["hardware"])
     preset = values.pop("preset")
+    friction_scale = values.pop("friction_scale")
+    limit_scale = values.pop("torque_limit_scale")
+    rate_scale = values.pop("torque_rate_scale")
     if preset is not None:
         given = {
-            key.split(".", 1)[1]: value
-            for key, value in _dotted(scenario.raw.get("hardware", {}), "hardware").items()
-            if key != "hardware.preset"
+            key.split(".", 1)[1]
+            for key in _dotted(scenario.raw.get("hardware", {}), "hardware")
+            if key.split(".", 1)[1] not in _HARDWARE_SCALES
         }
         _, hardware = hardware_preset(preset, **{k: values[k] for k in given})
     else:
         hardware = Hardware(**values)
+    changes: dict[str, Any] = {}
+    if friction_scale != 1.0:
+        for name in ("coulomb_friction", "viscous_friction", "stribeck_friction"):
+            level = getattr(hardware, name)
+            if level is not None:
+                changes[name] = (friction_scale * np.asarray(level, dtype=float)).tolist()
+    if limit_scale != 1.0:
+        limits = hardware.torque_limits
+        if limits is None:
+            raise ConfigError(
+                "[hardware] torque_limit_scale scales the torque limits, but there are none: "
+                "give torque_limits ('urdf' or values) or a preset",
+                name="hardware.torque_limit_scale",
+                value=limit_scale,
+            )
+        if isinstance(limits, str):
+            limits = build_robot(scenario.values, scenario.source).torque_limits
+        changes["torque_limits"] = (limit_scale * np.asarray(limits, dtype=float)).tolist()
+    if rate_scale != 1.0:
+        if hardware.torque_rate_limit is None:
+            raise ConfigError(
+                "[hardware] torque_rate_scale scales the torque-rate limit, but there is none: "
+                "give torque_rate_limit or a preset",
+                name="hardware.torque_rate_scale",
+                value=rate_scale,
+            )
+        rate = rate_scale * np.asarray(hardware.torque_rate_limit, dtype=float)
+        changes["torque_rate_limit"] = rate.tolist()
+    if changes:
+        hardware = replace(hardware, **changes)
     return hardware if hardware.active else None
 
 

@@ -17,7 +17,8 @@ import numpy as np
 
 from finemotion.errors import FinemotionError
 from finemotion.studies.outputs import skip, write_figure, write_json, write_text
-from finemotion.studies.runner import ROW_COLUMNS, StudyResult
+from finemotion.studies.runner import ROW_COLUMNS, StudyResult, wilson_interval
+from finemotion.studies.schema import Task
 
 __all__ = [
     "CAMPAIGN_FORMATS",
@@ -262,7 +263,11 @@ def write_campaign_outputs(
                 return fig
 
             names.append(write_figure(folder, name, figure))
-        parameters = _numeric_parameters(result)
+        if result.study.tasks:
+            names.append(
+                write_figure(folder, "sweeps.png", lambda _: plot.plot_task_sweeps(result), dpi=80)
+            )
+        parameters = [] if result.study.tasks else _numeric_parameters(result)
         if parameters:
             names.append(
                 write_figure(
@@ -294,13 +299,140 @@ def _campaign_report(result: StudyResult, table_name: str, figures: Sequence[str
         "## What varies",
         "",
     ]
-    lines += [f"- `{d.key}`: {d.spec()}" for d in c.vary]
-    lines += ["", "## Success rates", "", *rates_lines(result)]
-    lines += _breakdowns(result)
+    if c.tasks:
+        lines += _task_lines(result)
+    else:
+        lines += [f"- `{d.key}`: {d.spec()}" for d in c.vary]
+        lines += ["", "## Success rates", "", *rates_lines(result)]
+        lines += _breakdowns(result)
     lines += ["", f"The table, one row per condition x controller: `{table_name}`.", ""]
     lines += [f"![{name}]({name})" for name in figures]
     lines.append("")
     return "\n".join(lines)
+
+
+def swept_keys(task: Task) -> list[str]:
+    """The columns a task sweeps: its choices among numbers."""
+    return [
+        d.key
+        for d in task.vary
+        if d.kind == "choice" and all(isinstance(v, (int, float)) for v in d.params)
+    ]
+
+
+TOLERATED = 0.8
+"""The success rate at which a level counts as tolerated in a task campaign's report."""
+
+
+def tolerated_levels(table: Any, controller: str, key: str) -> list[float]:
+    """The levels of ``key`` at which ``controller`` succeeds in at least :data:`TOLERATED`
+    of the rows of ``table`` (one task's), in increasing order."""
+    mine = table[table["controller"] == controller]
+    return [
+        v
+        for v in sorted(mine[key].dropna().unique().tolist())
+        if mine.loc[mine[key] == v, "success"].mean() >= TOLERATED
+    ]
+
+
+def level(value: float) -> str:
+    """A swept level for a report: whole numbers in full (``1048576``), others as ``%g``."""
+    return f"{int(value)}" if float(value).is_integer() else f"{value:g}"
+
+
+def _levels_cell(levels: list[float]) -> str:
+    return ", ".join(level(v) for v in levels) if levels else "none"
+
+
+def _tolerance_lines(result: StudyResult) -> list[str]:
+    """Per task and controller, the levels of its sweep it tolerates."""
+    table = result.table
+    names = list(result.study.controllers)
+    lines = [
+        "",
+        "## Tolerated levels",
+        "",
+        f"Per task, the levels of the swept effect at which a controller succeeds in at least "
+        f"{100 * TOLERATED:.0f} % of the conditions (`none`: at no level).",
+        "",
+        "| task | effect | " + " | ".join(names) + " |",
+        "|---|---|" + "---|" * len(names),
+    ]
+    for task in result.study.tasks:
+        mine = table[table["task"] == task.name]
+        for key in swept_keys(task):
+            cells = [_levels_cell(tolerated_levels(mine, name, key)) for name in names]
+            lines.append(f"| {task.name} | `{key}` | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _task_lines(result: StudyResult) -> list[str]:
+    """Per task: what it draws, its success rates and the rate at each level it sweeps."""
+    table = result.table
+    lines: list[str] = _tolerance_lines(result)
+    for task in result.study.tasks:
+        rows = [r for r in result.rows if r.get("task") == task.name]
+        lines += [
+            "",
+            f"## Task `{task.name}`",
+            "",
+            f"{task.samples} conditions on `{Path(str(task.scenario.source or '')).name}`, "
+            "drawing:",
+            "",
+            *[f"- `{d.key}`: {d.spec()}" for d in task.vary],
+            "",
+            *rates_lines(result, rows),
+        ]
+        mine = table[table["task"] == task.name]
+        lines += _torque_lines(result, mine)
+        for key in swept_keys(task):
+            lines += _breakdown(result, mine, key)
+    return lines
+
+
+def _torque_lines(result: StudyResult, table: Any) -> list[str]:
+    """What holding the band costs: the torque of the successful runs, per controller."""
+    lines = [
+        "",
+        "Torque of the successful runs (the torque the arm received), median [N m]:",
+        "",
+        "| controller | successes | rms torque | torque variation |",
+        "|---|---|---|---|",
+    ]
+    for name in result.study.controllers:
+        won = table[(table["controller"] == name) & table["success"].astype(bool)]
+        rms = float(won["rms_torque_Nm"].median()) if len(won) else None
+        variation = float(won["torque_variation_Nm"].median()) if len(won) else None
+        lines.append(f"| {name} | {len(won)} | {fmt(rms, digits=1)} | {fmt(variation, digits=1)} |")
+    return lines
+
+
+def _wilson_cell(chosen: Any) -> str:
+    wins, n = int(chosen["success"].sum()), len(chosen)
+    low, high = wilson_interval(wins, n)
+    return f"{wins}/{n} [{fmt(low, digits=2)}, {fmt(high, digits=2)}]"
+
+
+def _rate_cell(chosen: Any) -> str:
+    return f"{fmt(float(chosen['success'].mean()))} (n = {len(chosen)})"
+
+
+def _breakdown(result: StudyResult, table: Any, column: str, cell: Any = _wilson_cell) -> list[str]:
+    """Success rate per value of one parameter drawn from a few values, one ``cell`` per
+    controller and value (successes, runs and the Wilson interval by default)."""
+    values = sorted(table[column].dropna().unique().tolist())
+    lines = [
+        "",
+        f"### Success rate by `{column}`",
+        "",
+        "| controller | " + " | ".join(level(v) for v in values) + " |",
+        "|---|" + "---|" * len(values),
+    ]
+    for name in result.study.controllers:
+        mine = table[table["controller"] == name]
+        cells = [cell(mine[mine[column] == v]) for v in values]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _breakdowns(result: StudyResult) -> list[str]:
@@ -308,21 +440,6 @@ def _breakdowns(result: StudyResult) -> list[str]:
     table = result.table
     lines: list[str] = []
     for column in [c for c in table.columns if c not in ROW_COLUMNS]:
-        values = sorted(table[column].dropna().unique().tolist())
-        if not 1 < len(values) <= 6:
-            continue
-        lines += [
-            "",
-            f"### Success rate by `{column}`",
-            "",
-            "| controller | " + " | ".join(f"{v:g}" for v in values) + " |",
-            "|---|" + "---|" * len(values),
-        ]
-        for name in result.study.controllers:
-            mine = table[table["controller"] == name]
-            cells = []
-            for v in values:
-                chosen = mine[mine[column] == v]
-                cells.append(f"{fmt(float(chosen['success'].mean()))} (n = {len(chosen)})")
-            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        if 1 < table[column].dropna().nunique() <= 6:
+            lines += _breakdown(result, table, column, _rate_cell)
     return lines

@@ -175,9 +175,10 @@ def run_one(study: Study, controller: str, condition: int | str = 0) -> Simulati
                 value=condition,
             )
         index = names.index(condition)
-    if not (isinstance(index, int) and 0 <= index < study.samples):
+    valid = study.conditions()
+    if not (isinstance(index, int) and index in valid):
         raise ConfigError(
-            f"condition must be an index in 0..{study.samples - 1} or a variant's name, got "
+            f"condition must be an index in {study.condition_spans()} or a variant's name, got "
             f"{condition!r}",
             name="condition",
             value=condition,

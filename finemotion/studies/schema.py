@@ -134,6 +134,7 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "number": (_number, "a number"),
     "positive": (lambda v: _number(v) and v > 0, "a number > 0"),
     "non_negative": (lambda v: _number(v) and v >= 0, "a number >= 0"),
+    "unit_interval": (lambda v: _number(v) and 0 <= v <= 1, "a number in [0, 1]"),
     "duration": (
         lambda v: _number(v) and 0 < v <= MAX_DURATION,
         f"a number > 0 and <= {MAX_DURATION:g} [s]",
@@ -168,9 +169,13 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "count": (lambda v: _integer(v) and 0 < v <= 2**40, "a whole number > 0"),
     "leakage_kind": (lambda v: v in ("sigma", "e"), "'sigma' or 'e'"),
     "periods": (lambda v: _integer(v) and 0 <= v <= 1000, "a whole number from 0 to 1000"),
+    "delay_compensation": (
+        lambda v: v == "hardware" or (_integer(v) and 0 <= v <= 1000),
+        "a whole number from 0 to 1000, or 'hardware' (the [hardware] delay)",
+    ),
     "velocity_kind": (
-        lambda v: v in ("exact", "difference", "filtered"),
-        "'exact', 'difference' or 'filtered'",
+        lambda v: v in ("exact", "difference", "filtered", "observer"),
+        "'exact', 'difference', 'filtered' or 'observer'",
     ),
     "torque_limits": (
         lambda v: v == "urdf" or _gain(False)(v),
@@ -294,6 +299,8 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "kd": ("non_negative", False, 20.0),
         "period": ("positive", False, 1e-3),
         "loop_gain": ("positive", False, 0.5),
+        "delay_periods": ("delay_compensation", False, 0),
+        "compensation": ("unit_interval", False, 1.0),
     },
     "truth": {
         "mass_scale": ("positive", False, 1.0),
@@ -322,6 +329,10 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "stribeck_friction": ("gain0", False, None),
         "stribeck_velocity": ("positive", False, 0.01),
         "seed": ("integer", False, 0),
+        # Scales on the levels above (or the preset's), for campaigns that vary them.
+        "friction_scale": ("non_negative", False, 1.0),
+        "torque_limit_scale": ("positive", False, 1.0),
+        "torque_rate_scale": ("positive", False, 1.0),
     },
     "start": {
         "offset": ("vector_any", False, None),
@@ -751,6 +762,28 @@ class Run:
 
 
 @dataclass(frozen=True)
+class Task:
+    """One task of a campaign that draws its conditions on several scenarios (``[tasks]``).
+
+    Attributes:
+        name: the task's name (the table's ``task`` column).
+        scenario: its base scenario (its ``set`` applied).
+        vary: its drawn entries (the campaign's ``[vary]``, then its own).
+        samples: its number of conditions.
+        offset: its first condition's index (the declared samples of the tasks before it,
+            so a shorter run of the campaign numbers the conditions as the full one).
+        links: its arm's moving bodies.
+    """
+
+    name: str
+    scenario: Scenario
+    vary: tuple[Distribution, ...]
+    samples: int
+    offset: int
+    links: int
+
+
+@dataclass(frozen=True)
 class Study:
     """A validated study: one scenario, its controllers and the conditions to run them under.
 
@@ -768,6 +801,8 @@ class Study:
         seed: condition ``i`` is drawn from ``default_rng([seed, i])``.
         source: the study file.
         links: the arm's moving bodies (the size of ``size = "links"`` draws).
+        tasks: a campaign on several scenarios (``[tasks]``): its tasks, in order; then
+            ``scenario`` is the first task's, and ``samples`` the sum of theirs.
     """
 
     name: str
@@ -780,6 +815,7 @@ class Study:
     seed: int = 0
     source: Path | None = None
     links: int = 1
+    tasks: tuple[Task, ...] = ()
 
     @property
     def drawn(self) -> bool:
@@ -815,7 +851,37 @@ class Study:
                 name="samples",
                 value=samples,
             )
+        if self.tasks:  # the first ``samples`` conditions of each task
+            tasks = tuple(replace(t, samples=min(samples, t.samples)) for t in self.tasks)
+            return replace(self, tasks=tasks, samples=sum(t.samples for t in tasks))
         return replace(self, samples=samples)
+
+    def _task_of(self, index: int) -> tuple[Task | None, int]:
+        """The task of the ``index``-th condition run, and its condition number."""
+        for task in self.tasks:
+            if index < task.samples:
+                return task, task.offset + index
+            index -= task.samples
+        return None, index
+
+    def conditions(self) -> list[int]:
+        """The condition numbers the study runs, in order."""
+        if not self.tasks:
+            return list(range(self.samples))
+        return [t.offset + i for t in self.tasks for i in range(t.samples)]
+
+    def condition_spans(self) -> str:
+        """The condition numbers, in words (``0..N-1``, or each task's span)."""
+        if not self.tasks:
+            return f"0..{self.samples - 1}"
+        return ", ".join(f"{t.offset}..{t.offset + t.samples - 1} ({t.name})" for t in self.tasks)
+
+    def task(self, condition: int) -> Task | None:
+        """The task condition number ``condition`` belongs to (``None``: no tasks)."""
+        for task in self.tasks:
+            if task.offset <= condition < task.offset + task.samples:
+                return task
+        return None
 
     def with_changes(self, changes: Mapping[str, Any]) -> Study:
         """The same study with dotted-key changes to its base scenario, validated again."""
@@ -841,7 +907,18 @@ class Study:
         return replace(self, variants=chosen, samples=len(chosen))
 
     def condition(self, index: int) -> dict[str, Any]:
-        """The changes of condition ``index``: its drawn values, or its variant's changes."""
+        """The changes of condition ``index``: its drawn values, or its variant's changes
+        (with tasks, ``index`` is the condition number: :meth:`conditions`)."""
+        if self.tasks:
+            task = self.task(index)
+            if task is None:
+                raise ConfigError(
+                    f"condition {index} is in no task of '{self.name}': {self.condition_spans()}",
+                    name="condition",
+                    value=index,
+                )
+            rng = np.random.default_rng([self.seed, index])
+            return {d.key: d.draw(rng, task.links) for d in task.vary}
         if self.drawn:
             rng = np.random.default_rng([self.seed, index])
             return {d.key: d.draw(rng, self.links) for d in self.vary}
@@ -857,10 +934,12 @@ class Study:
 
     def runs(self) -> Iterator[Run]:
         """Every (condition, controller) run, condition-major."""
-        raw = self.scenario.raw
-        source = None if self.scenario.source is None else str(self.scenario.source)
-        for index in range(self.samples):
+        for index in self.conditions():
+            task = self.task(index)
+            scenario = self.scenario if task is None else task.scenario
+            source = None if scenario.source is None else str(scenario.source)
             values = self.condition(index)
+            columns = values if task is None else {"task": task.name, **values}
             for name, spec in self.controllers.items():
                 yield Run(
                     study=self.name,
@@ -868,10 +947,10 @@ class Study:
                     variant=self.condition_name(index),
                     controller=name,
                     kind=spec["controller"],
-                    base=raw,
+                    base=scenario.raw,
                     changes={**spec["set"], **values},
                     source=source,
-                    values=values if self.drawn else {},
+                    values=columns if self.drawn else {},
                 )
 
     def run_scenario(self, run: Run) -> Scenario:
@@ -888,17 +967,23 @@ class Study:
                 fit the arm (:func:`~finemotion.studies.build.check_against_robot`).
             ModelLoadError: the arm cannot be loaded.
         """
-        indices = range(len(self.variants)) if self.variants else range(1)
+        indices = list(range(len(self.variants))) if self.variants else [0]
+        if self.tasks:
+            indices = [t.offset for t in self.tasks]
         for index in indices:
+            task = self.task(index)
+            base = self.scenario if task is None else task.scenario
             for name, spec in self.controllers.items():
                 changes = {**spec["set"], **self.condition(index)}
                 label = self.condition_name(index) or f"condition {index}"
+                if task is not None:
+                    label = f"task {task.name}, {label}"
                 where = f"{self.name} ({label}, {name})"
                 try:
-                    raw = apply_changes(self.scenario.raw, changes)
+                    raw = apply_changes(base.raw, changes)
                 except ConfigError as e:
                     raise ConfigError(f"{where}: {e}", name=e.name, value=e.value) from e
-                scenario = parse_scenario(raw, source=self.scenario.source, where=where)
+                scenario = parse_scenario(raw, source=base.source, where=where)
                 check_against_robot(scenario, where)
 
     def definition(self) -> dict[str, Any]:
@@ -916,6 +1001,22 @@ class Study:
             "settle_time": self.settle_time,
             "band": self.band,
             "files": _file_digests(self.scenario),
+            **(
+                {
+                    "tasks": [
+                        {
+                            "name": t.name,
+                            "scenario": t.scenario.raw,
+                            "vary": [{"key": d.key, **d.spec()} for d in t.vary],
+                            "offset": t.offset,
+                            "files": _file_digests(t.scenario),
+                        }
+                        for t in self.tasks
+                    ]
+                }
+                if self.tasks
+                else {}
+            ),
         }
 
     def fingerprint(self, version: str) -> str:
@@ -968,6 +1069,8 @@ def parse_study(data: Mapping[str, Any], *, source: str | os.PathLike[str] | Non
     where = str(source or "study")
     if not isinstance(data, Mapping):
         raise _fail(where, f"a study is a table of keys, got {data!r}", "study")
+    if "tasks" in data:
+        return _parse_tasks(data, source, where)
     study_source = None if source is None else Path(source)
     own = {k: v for k, v in data.items() if k not in (*_STUDY_KEYS, *_STUDY_SECTIONS)}
     scenario_source = study_source
@@ -1048,6 +1151,77 @@ def parse_study(data: Mapping[str, Any], *, source: str | os.PathLike[str] | Non
     )
     study.check()
     return study
+
+
+_TASK_KEYS = ("scenario", "samples", "set", "vary")
+_TASKS_TOP = ("name", "description", "seed", "settle_time", "band", "controllers", "vary", "tasks")
+
+
+def _parse_tasks(data: Mapping[str, Any], source: Any, where: str) -> Study:
+    """A campaign on several scenarios: ``[tasks.NAME]`` tables (``scenario``,
+    ``samples``, ``set``, ``vary``), sharing the top-level ``[vary]`` and controllers."""
+    extra = [k for k in data if k not in _TASKS_TOP]
+    if extra:
+        raise _fail(
+            where,
+            f"a campaign with [tasks] takes '{extra[0]}' in each task, not at the top; the top "
+            f"level allows: {', '.join(_TASKS_TOP)}",
+            extra[0],
+        )
+    tables = data["tasks"]
+    if not isinstance(tables, dict) or len(tables) < 1:
+        raise _fail(where, "[tasks] needs at least one [tasks.NAME] table", "tasks")
+    shared_vary = data.get("vary", {})
+    parts: list[tuple[str, Study]] = []
+    for task_name, table in tables.items():
+        check_name(task_name, f"{where} [tasks.{task_name}]")
+        if not isinstance(table, dict) or "scenario" not in table or "samples" not in table:
+            raise _fail(
+                where, f"[tasks.{task_name}] needs 'scenario' and 'samples'", "tasks", table
+            )
+        unknown = [k for k in table if k not in _TASK_KEYS]
+        if unknown:
+            raise _fail(
+                where,
+                f"[tasks.{task_name}] unknown key '{unknown[0]}'; allowed: {', '.join(_TASK_KEYS)}",
+                unknown[0],
+            )
+        own = {k: data[k] for k in _TASKS_TOP if k in data and k not in ("vary", "tasks")}
+        for section, value in (
+            ("vary", shared_vary),
+            (f"tasks.{task_name}.vary", table.get("vary", {})),
+            (f"tasks.{task_name}.set", table.get("set", {})),
+        ):
+            if not isinstance(value, dict):
+                raise _fail(where, f"[{section}] must be a table, got {value!r}", section, value)
+        vary = {**copy.deepcopy(shared_vary), **copy.deepcopy(table.get("vary", {}))}
+        part = {**own, **{k: table[k] for k in ("scenario", "samples", "set") if k in table}}
+        part["vary"] = vary
+        if not vary:
+            raise _fail(where, f"[tasks.{task_name}] draws nothing: give [vary]", "vary")
+        try:
+            parts.append((task_name, parse_study(part, source=source)))
+        except ConfigError as e:
+            raise ConfigError(f"[tasks.{task_name}] {e}", name=e.name, value=e.value) from e
+    first = parts[0][1]
+    tasks, offset = [], 0
+    for task_name, study in parts:
+        tasks.append(
+            Task(task_name, study.scenario, study.vary, study.samples, offset, study.links)
+        )
+        offset += study.samples
+    return Study(
+        name=first.name,
+        description=str(data.get("description", first.description)),
+        scenario=first.scenario,
+        controllers=first.controllers,
+        vary=first.vary,
+        samples=offset,
+        seed=first.seed,
+        source=first.source,
+        links=first.links,
+        tasks=tuple(tasks),
+    )
 
 
 def _parse_controllers(where: str, value: Any) -> dict[str, dict[str, Any]]:
