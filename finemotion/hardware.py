@@ -5,7 +5,11 @@ control instant ``t_k = k T`` the controller sees a **measurement** instead of t
 state, and the torque it computes passes through the **actuators** before it reaches the
 arm; the true arm may also have **joint friction** its model lacks. Every effect is
 optional and off by default; with all of them off a run is, bit for bit, the run without a
-``Hardware``.
+``Hardware``. Each effect is a small object with its equation (:class:`Encoder`,
+:class:`GaussianNoise`, :class:`DifferencedVelocity`, :class:`VelocityObserver`,
+:class:`Delay`, :class:`RateLimit`, :class:`Saturation`, :class:`ActuatorLag`,
+:class:`JointFriction`); a :class:`HardwareLoop` chains the ones a ``Hardware`` turns on,
+in the order below.
 
 Sensing, in this order, at each control instant:
 
@@ -57,7 +61,22 @@ from finemotion.controllers.design import effective_inertia
 from finemotion.errors import ConfigError
 from finemotion.robot import Robot
 
-__all__ = ["PRESETS", "VELOCITY_ESTIMATES", "Hardware", "VelocityObserver", "hardware_preset"]
+__all__ = [
+    "PRESETS",
+    "VELOCITY_ESTIMATES",
+    "ActuatorLag",
+    "Delay",
+    "DifferencedVelocity",
+    "Encoder",
+    "GaussianNoise",
+    "Hardware",
+    "HardwareLoop",
+    "JointFriction",
+    "RateLimit",
+    "Saturation",
+    "VelocityObserver",
+    "hardware_preset",
+]
 
 VELOCITY_ESTIMATES = ("exact", "difference", "filtered", "observer")
 """What the controller sees as the joint velocity."""
@@ -167,6 +186,166 @@ def _per_joint(value: Any, nv: int, name: str, *, allow_zero: bool = True) -> Fl
     return a
 
 
+# ---------------------------------------------------------------------- the effects
+#
+# One small object per effect; a HardwareLoop chains the ones a Hardware turns on.
+
+
+class Encoder:
+    """Encoder quantization: ``q_e = Delta round(q / Delta)``, ``Delta`` per joint [rad or m]."""
+
+    def __init__(self, step: FloatArray) -> None:
+        self.step = step
+
+    def __call__(self, angles: FloatArray) -> FloatArray:
+        return self.step * np.round(angles / self.step)
+
+
+class GaussianNoise:
+    """Additive noise: ``x + n``, ``n ~ N(0, sigma^2)`` per joint, from a shared generator."""
+
+    def __init__(self, sigma: FloatArray, rng: np.random.Generator) -> None:
+        self.sigma, self.rng = sigma, rng
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        return x + self.sigma * self.rng.standard_normal(x.size)
+
+
+class DifferencedVelocity:
+    """The differenced reading, ``v[k] = (q_m[k] - q_m[k-1]) / T`` (0 at the first reading),
+    optionally through the first-order low-pass filter ``v_f[k] = v_f[k-1] + a (v[k] -
+    v_f[k-1])``, ``a = 1 - exp(-2 pi f_c T)`` (``cutoff = f_c`` [Hz]; ``None``: no filter)."""
+
+    def __init__(self, period: float, cutoff: float | None = None) -> None:
+        self.period = period
+        self.gain = None if cutoff is None else 1.0 - math.exp(-2.0 * math.pi * cutoff * period)
+        self._previous: FloatArray | None = None
+        self._filtered: FloatArray | None = None
+
+    def __call__(self, angles: FloatArray) -> FloatArray:
+        previous = angles if self._previous is None else self._previous
+        self._previous = angles
+        v = (angles - previous) / self.period
+        if self.gain is None:
+            return v
+        self._filtered = (
+            v if self._filtered is None else self._filtered + self.gain * (v - self._filtered)
+        )
+        return self._filtered.copy()
+
+
+class Delay:
+    """A delay of ``d`` whole control periods: ``y[k] = x[k - d]`` (the first ``d`` instants
+    see the first value). It keeps every value pushed (:attr:`history`)."""
+
+    def __init__(self, periods: int) -> None:
+        self.periods = periods
+        self.history: list[Any] = []
+
+    def __call__(self, x: Any) -> Any:
+        self.history.append(x)
+        return self.history[max(0, len(self.history) - 1 - self.periods)]
+
+
+class RateLimit:
+    """A torque-rate limit, ``|tau[k] - tau[k-1]| <= r T`` per joint; counts the instants it
+    changed the command (:attr:`events`)."""
+
+    def __init__(self, rate: FloatArray, period: float) -> None:
+        self.step = rate * period
+        self.events = 0
+        self._last: FloatArray | None = None
+
+    def __call__(self, tau: FloatArray) -> FloatArray:
+        if self._last is not None:
+            limited = np.clip(tau, self._last - self.step, self._last + self.step)
+            if np.any(limited != tau):
+                self.events += 1
+            tau = limited
+        return tau
+
+    def held(self, tau: FloatArray) -> None:
+        """The torque the actuators aim at for this period (the next limit's reference)."""
+        self._last = tau
+
+
+class Saturation:
+    """Saturation at the limits, ``|tau| <= tau_max`` per joint; counts the instants it
+    clipped the command (:attr:`events`)."""
+
+    def __init__(self, limits: FloatArray) -> None:
+        self.limits = limits
+        self.events = 0
+
+    def __call__(self, tau: FloatArray) -> FloatArray:
+        clipped = np.clip(tau, -self.limits, self.limits)
+        if np.any(clipped != tau):
+            self.events += 1
+        return clipped
+
+
+class ActuatorLag:
+    """A first-order actuator of time constant ``tau_a``: over a plant step ``h`` the applied
+    torque moves towards the target by ``1 - exp(-h / tau_a)`` of the gap (exact for a target
+    held over the step; ``tau_a = 0``: no lag)."""
+
+    def __init__(self, time_constant: float) -> None:
+        self.time_constant = time_constant
+        self.applied: FloatArray | None = None
+
+    def __call__(self, target: FloatArray, h: float) -> FloatArray:
+        if self.time_constant <= 0.0 or self.applied is None:
+            self.applied = target.copy()
+        else:
+            gain = 1.0 - math.exp(-h / self.time_constant)
+            self.applied = self.applied + gain * (target - self.applied)
+        return self.applied
+
+
+class JointFriction:
+    """Friction on the true arm, held over a plant step ``h``::
+
+        tau_f = -(F_c + (F_s - F_c) exp(-(v / v_s)^2)) sign(v) - F_v v
+
+    Its Coulomb and Stribeck part is a stick-slip torque: the torque that would stop each
+    joint within the step (its velocity after the step without friction, times its effective
+    inertia ``1 / (M^-1)_ii``, over ``h``), bounded by the friction level, so that a joint at
+    rest under a smaller torque sticks.
+    """
+
+    def __init__(
+        self,
+        coulomb: FloatArray,
+        viscous: FloatArray,
+        stribeck: FloatArray,
+        stribeck_velocity: float,
+    ) -> None:
+        self.coulomb, self.viscous, self.stribeck = coulomb, viscous, stribeck
+        self.stribeck_velocity = stribeck_velocity
+
+    @property
+    def dry(self) -> bool:
+        """Whether it has a Coulomb (or Stribeck) part."""
+        return bool(np.any(self.stribeck > 0.0))
+
+    @property
+    def active(self) -> bool:
+        """Whether it has any part."""
+        return bool(np.any(self.viscous > 0.0)) or self.dry
+
+    def __call__(
+        self, robot: Robot, q: FloatArray, v: FloatArray, a_free: FloatArray, h: float
+    ) -> FloatArray:
+        viscous = -self.viscous * v
+        if not self.dry:
+            return viscous
+        level = self.coulomb + (self.stribeck - self.coulomb) * np.exp(
+            -((v / self.stribeck_velocity) ** 2)
+        )
+        stopping = -effective_inertia(robot.mass_matrix(q)) * (v + h * a_free) / h
+        return viscous + np.clip(stopping, -level, level)
+
+
 class VelocityObserver:
     """A second-order velocity observer on the encoder, driven by the model's acceleration.
 
@@ -218,117 +397,142 @@ class VelocityObserver:
         return self.velocity
 
 
+# ---------------------------------------------------------------------- the chain
+
+
 @dataclass
 class HardwareLoop:
-    """One run's hardware state: the measurement history, the filter, the held torques."""
+    """One run's chain of effects, built from a :class:`Hardware`: the sensing (encoder,
+    position noise, velocity estimate, delay), the actuation (torque noise, rate limit,
+    saturation, lag) and the friction; each an object of its own, ``None`` when off.
+
+    Args:
+        hardware: the effects.
+        robot: the true arm (its joints, limits and inertia).
+        period: the control period [s].
+        model: the controller's model (the velocity observer's dynamics).
+    """
 
     hardware: Hardware
     robot: Robot
     period: float
     model: Robot | None = None
     rng: np.random.Generator = field(init=False)
-    step_q: FloatArray = field(init=False)
-    limits: FloatArray | None = field(init=False)
-    rate: FloatArray | None = field(init=False)
-    torque_sigma: FloatArray = field(init=False)
-    coulomb: FloatArray = field(init=False)
-    viscous: FloatArray = field(init=False)
-    stribeck: FloatArray = field(init=False)
-    saturation_events: int = 0
-    rate_limit_events: int = 0
+    encoder: Encoder | None = field(init=False)
+    position_noise: GaussianNoise | None = field(init=False)
+    velocity: DifferencedVelocity | VelocityObserver | None = field(init=False)
+    delay: Delay = field(init=False)
+    torque_noise: GaussianNoise | None = field(init=False)
+    rate_limit: RateLimit | None = field(init=False)
+    saturation: Saturation | None = field(init=False)
+    lag: ActuatorLag = field(init=False)
+    joint_friction: JointFriction = field(init=False)
 
     def __post_init__(self) -> None:
         h, nv = self.hardware, self.robot.nv
         self.rng = np.random.default_rng(h.seed)
-        model = self.robot.model
-        # One quantization step per velocity coordinate; continuous joints read their angle.
-        self.step_q = np.full(nv, 0.0)
+        self.encoder = None
         if h.counts_per_revolution is not None:
-            for j in range(1, model.njoints):
-                joint = model.joints[j]
-                per_unit = 1.0 if joint_kind(model, j) == "prismatic" else 2.0 * math.pi
-                self.step_q[joint.idx_v : joint.idx_v + joint.nv] = (
-                    per_unit / h.counts_per_revolution
-                )
-        if h.torque_limits is None:
-            self.limits = None
-        elif isinstance(h.torque_limits, str):
-            self.limits = _per_joint(self.robot.torque_limits, nv, "torque_limits")
-        else:
-            self.limits = _per_joint(h.torque_limits, nv, "torque_limits", allow_zero=False)
-        self.rate = (
-            None
-            if h.torque_rate_limit is None
-            else _per_joint(h.torque_rate_limit, nv, "torque_rate_limit", allow_zero=False)
+            self.encoder = Encoder(self._encoder_steps(h.counts_per_revolution))
+        self.position_noise = (
+            GaussianNoise(np.full(nv, h.position_noise), self.rng)
+            if h.position_noise > 0.0
+            else None
         )
-        self.torque_sigma = _per_joint(h.torque_noise, nv, "torque_noise")
-        self.coulomb = _per_joint(h.coulomb_friction, nv, "coulomb_friction")
-        self.viscous = _per_joint(h.viscous_friction, nv, "viscous_friction")
-        self.stribeck = (
-            self.coulomb.copy()
-            if h.stribeck_friction is None
-            else _per_joint(h.stribeck_friction, nv, "stribeck_friction")
-        )
-        if np.any(self.stribeck < self.coulomb):
-            raise ConfigError(
-                "stribeck_friction (the breakaway level) must be >= coulomb_friction on every "
-                f"joint, got {self.stribeck.tolist()} against {self.coulomb.tolist()}",
-                name="stribeck_friction",
-                value=h.stribeck_friction,
-            )
-        self._angles: list[FloatArray] = []
-        self._filtered: FloatArray | None = None
-        self._observer: VelocityObserver | None = None
-        if h.velocity == "observer":
+        self.velocity = None  # 'exact'
+        if h.velocity in ("difference", "filtered"):
+            cutoff = h.velocity_cutoff if h.velocity == "filtered" else None
+            self.velocity = DifferencedVelocity(self.period, cutoff)
+        elif h.velocity == "observer":
             if self.model is None:
                 raise ConfigError(
                     "velocity='observer' needs the controller's model (HardwareLoop model=)",
                     name="velocity",
                     value=h.velocity,
                 )
-            self._observer = VelocityObserver(self.period, float(h.velocity_cutoff or 0.0))
+            self.velocity = VelocityObserver(self.period, float(h.velocity_cutoff or 0.0))
+        self.delay = Delay(h.delay_periods)
+        sigma = _per_joint(h.torque_noise, nv, "torque_noise")
+        self.torque_noise = GaussianNoise(sigma, self.rng) if np.any(sigma > 0.0) else None
+        self.rate_limit = None
+        if h.torque_rate_limit is not None:
+            rate = _per_joint(h.torque_rate_limit, nv, "torque_rate_limit", allow_zero=False)
+            self.rate_limit = RateLimit(rate, self.period)
+        self.saturation = None
+        if isinstance(h.torque_limits, str):
+            self.saturation = Saturation(_per_joint(self.robot.torque_limits, nv, "torque_limits"))
+        elif h.torque_limits is not None:
+            limits = _per_joint(h.torque_limits, nv, "torque_limits", allow_zero=False)
+            self.saturation = Saturation(limits)
+        self.lag = ActuatorLag(h.actuator_lag)
+        coulomb = _per_joint(h.coulomb_friction, nv, "coulomb_friction")
+        stribeck = (
+            coulomb.copy()
+            if h.stribeck_friction is None
+            else _per_joint(h.stribeck_friction, nv, "stribeck_friction")
+        )
+        if np.any(stribeck < coulomb):
+            raise ConfigError(
+                "stribeck_friction (the breakaway level) must be >= coulomb_friction on every "
+                f"joint, got {stribeck.tolist()} against {coulomb.tolist()}",
+                name="stribeck_friction",
+                value=h.stribeck_friction,
+            )
+        viscous = _per_joint(h.viscous_friction, nv, "viscous_friction")
+        self.joint_friction = JointFriction(coulomb, viscous, stribeck, h.stribeck_velocity)
         self._sent: FloatArray | None = None
-        self._measured: list[tuple[FloatArray, FloatArray]] = []
-        self._last_tau: FloatArray | None = None
-        self.applied: FloatArray | None = None
-        self._lag = h.actuator_lag
+        self._started = False
+
+    def _encoder_steps(self, counts: int) -> FloatArray:
+        """One quantization step per velocity coordinate; continuous joints read their angle."""
+        model = self.robot.model
+        step = np.zeros(self.robot.nv)
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            per_unit = 1.0 if joint_kind(model, j) == "prismatic" else 2.0 * math.pi
+            step[joint.idx_v : joint.idx_v + joint.nv] = per_unit / counts
+        return step
+
+    @property
+    def limits(self) -> FloatArray | None:
+        """The torque limits (``None``: no saturation)."""
+        return None if self.saturation is None else self.saturation.limits
+
+    @property
+    def saturation_events(self) -> int:
+        """The control instants at which saturation changed the command."""
+        return 0 if self.saturation is None else self.saturation.events
+
+    @property
+    def rate_limit_events(self) -> int:
+        """The control instants at which the rate limit changed the command."""
+        return 0 if self.rate_limit is None else self.rate_limit.events
 
     # ------------------------------------------------------------------ sensing
 
     def measure(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """What the controller sees at this control instant, ``(q_m, v_m)``."""
-        h, robot = self.hardware, self.robot
+        robot = self.robot
         angles = robot.angles(q) if robot.nq != robot.nv else q.copy()
-        if h.counts_per_revolution is not None:
-            angles = self.step_q * np.round(angles / self.step_q)
-        if h.position_noise > 0.0:
-            angles = angles + h.position_noise * self.rng.standard_normal(angles.size)
-        previous = self._angles[-1] if self._angles else angles
-        self._angles.append(angles)
-        if h.velocity == "exact":
+        if self.encoder is not None:
+            angles = self.encoder(angles)
+        if self.position_noise is not None:
+            angles = self.position_noise(angles)
+        if self.velocity is None:
             v_m = v.copy()
-        elif self._observer is not None:
-            v_m = self._observed(angles)
+        elif isinstance(self.velocity, VelocityObserver):
+            v_m = self._observed(self.velocity, angles)
         else:
-            v_m = (angles - previous) / self.period
-            if h.velocity == "filtered":
-                cutoff = float(h.velocity_cutoff or 0.0)
-                a = 1.0 - math.exp(-2.0 * math.pi * cutoff * self.period)
-                self._filtered = (
-                    v_m if self._filtered is None else self._filtered + a * (v_m - self._filtered)
-                )
-                v_m = self._filtered.copy()
+            v_m = self.velocity(angles)
         q_m = robot.configuration_from_angles(angles) if robot.nq != robot.nv else angles
-        self._measured.append((q_m, v_m))
-        return self._measured[max(0, len(self._measured) - 1 - h.delay_periods)]
+        return self.delay((q_m, v_m))
 
-    def _observed(self, angles: FloatArray) -> FloatArray:
-        observer, model = self._observer, self.model
-        assert observer is not None
+    def _observed(self, observer: VelocityObserver, angles: FloatArray) -> FloatArray:
+        model = self.model
         assert model is not None
         if observer.velocity is None or self._sent is None:
             observer.start(angles, np.zeros_like(angles))  # the arm starts at rest
-            return observer.velocity.copy()  # type: ignore[union-attr]
+            return np.zeros_like(angles)
         assert observer.position is not None
         q_hat = observer.position
         if model.nq != model.nv:
@@ -336,74 +540,58 @@ class HardwareLoop:
         acceleration = model.forward_dynamics(q_hat, observer.velocity, self._sent)
         return observer.update(angles, acceleration).copy()
 
+    @property
+    def measured(self) -> list[tuple[FloatArray, FloatArray]]:
+        """Every measurement taken, in order (before the delay)."""
+        return self.delay.history
+
     # ------------------------------------------------------------------ actuation
 
     def command(self, tau: FloatArray) -> FloatArray:
         """The torque the actuators aim at for this period, from the controller's command."""
         out = tau.copy()
-        if self._observer is not None:  # what the controller knows it sent: clipped, no noise
-            sent = tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
-            self._sent = sent.copy()
-        if np.any(self.torque_sigma > 0.0):
-            out = out + self.torque_sigma * self.rng.standard_normal(out.size)
-        if self.rate is not None and self._last_tau is not None:
-            step = self.rate * self.period
-            limited = np.clip(out, self._last_tau - step, self._last_tau + step)
-            if np.any(limited != out):
-                self.rate_limit_events += 1
-            out = limited
-        if self.limits is not None:
-            clipped = np.clip(out, -self.limits, self.limits)
-            if np.any(clipped != out):
-                self.saturation_events += 1
-            out = clipped
-        self._last_tau = out
-        if self.applied is None:
-            self.applied = out.copy()
+        if isinstance(self.velocity, VelocityObserver):
+            # What the controller knows it sent: clipped at the limits, without the noise.
+            limits = self.limits
+            self._sent = (tau if limits is None else np.clip(tau, -limits, limits)).copy()
+        if self.torque_noise is not None:
+            out = self.torque_noise(out)
+        if self.rate_limit is not None:
+            out = self.rate_limit(out)
+        if self.saturation is not None:
+            out = self.saturation(out)
+        if self.rate_limit is not None:
+            self.rate_limit.held(out)
+        if self.lag.applied is None:
+            self.lag.applied = out.copy()
         return out
 
     def apply(self, target: FloatArray, h: float) -> FloatArray:
         """The torque applied over the next plant step of length ``h``."""
-        if self._lag <= 0.0 or self.applied is None:
-            self.applied = target.copy()
-        else:
-            self.applied = self.applied + (1.0 - math.exp(-h / self._lag)) * (target - self.applied)
-        return self.applied
+        return self.lag(target, h)
+
+    @property
+    def applied(self) -> FloatArray | None:
+        """The torque applied over the last plant step."""
+        return self.lag.applied
 
     # ------------------------------------------------------------------ friction
 
     @property
     def has_friction(self) -> bool:
         """Whether the true arm has any friction its model lacks."""
-        return bool(np.any(self.viscous > 0.0)) or self.has_dry_friction
-
-    @property
-    def has_dry_friction(self) -> bool:
-        """Whether the true arm has Coulomb (or Stribeck) friction."""
-        return bool(np.any(self.stribeck > 0.0))
+        return self.joint_friction.active
 
     def friction(self, q: FloatArray, v: FloatArray, a_free: FloatArray, h: float) -> FloatArray:
-        """The friction torque held over the next plant step: ``-F_v v`` plus the stick-slip
-        Coulomb and Stribeck torque (see the module).
+        """The friction torque held over the next plant step (:class:`JointFriction`).
 
         Args:
-            q, v: the true state; a_free: the acceleration under the applied torque without
-            the friction; h: the step [s].
+            q: the true configuration.
+            v: the true velocity.
+            a_free: the acceleration under the applied torque without the friction.
+            h: the step [s].
         """
-        viscous = -self.viscous * v
-        if not self.has_dry_friction:
-            return viscous
-        level = self.coulomb + (self.stribeck - self.coulomb) * np.exp(
-            -((v / self.hardware.stribeck_velocity) ** 2)
-        )
-        effective = effective_inertia(self.robot.mass_matrix(q))
-        stopping = -effective * (v + h * a_free) / h
-        return viscous + np.clip(stopping, -level, level)
-
-    @property
-    def measured(self) -> list[tuple[FloatArray, FloatArray]]:
-        """Every measurement taken, in order (before the delay)."""
-        return self._measured
+        return self.joint_friction(self.robot, q, v, a_free, h)
 
 
 PRESETS: dict[str, tuple[float, dict[str, Any]]] = {

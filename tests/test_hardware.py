@@ -59,6 +59,36 @@ def test_with_every_effect_off_the_run_is_the_same_bit_for_bit(paper_task):
     assert off.q_measured.size == 0
 
 
+def test_the_loop_chains_one_object_per_effect_that_is_on():
+    from finemotion import hardware
+
+    plain = loop(delay_periods=2)
+    assert (plain.encoder, plain.position_noise, plain.velocity) == (None, None, None)
+    assert (plain.torque_noise, plain.rate_limit, plain.saturation) == (None, None, None)
+    assert plain.delay.periods == 2
+    assert not plain.has_friction
+    full = loop(
+        counts_per_revolution=4096,
+        position_noise=1e-4,
+        velocity="filtered",
+        velocity_cutoff=50.0,
+        torque_noise=0.1,
+        torque_rate_limit=500.0,
+        torque_limits=[30.0, 5.0],
+        actuator_lag=1e-3,
+        coulomb_friction=0.5,
+    )
+    assert isinstance(full.encoder, hardware.Encoder)
+    assert isinstance(full.position_noise, hardware.GaussianNoise)
+    assert isinstance(full.velocity, hardware.DifferencedVelocity)
+    assert full.velocity.gain == pytest.approx(1 - math.exp(-2 * math.pi * 50.0 * T))
+    assert isinstance(full.torque_noise, hardware.GaussianNoise)
+    assert full.rate_limit.step.tolist() == pytest.approx([0.5, 0.5])
+    assert full.saturation.limits.tolist() == [30.0, 5.0]
+    assert full.lag.time_constant == 1e-3
+    assert full.has_friction
+
+
 def test_encoders_quantize_to_whole_counts():
     counts = 4096
     step = 2 * math.pi / counts
