@@ -382,6 +382,10 @@ class SimulationResult:
             "final_tracking_error_m": finite_or_none(self.final_tracking_error()),
             "rms_torque_Nm": finite_or_none(float(np.linalg.norm(self.rms_torque()))),
             "torque_variation_Nm": finite_or_none(self.torque_variation()),
+            # Through a hardware model: the control instants saturation and the rate limit
+            # changed the command (None without one).
+            "saturation_events": self.hardware_events.get("saturation"),
+            "rate_limit_events": self.hardware_events.get("rate_limit"),
         }
 
     # ------------------------------------------------------------------ files

@@ -207,3 +207,23 @@ def test_a_run_through_the_hardware_costs_the_applied_torque_not_the_command():
     assert result.torque_variation() == pytest.approx(
         np.abs(np.diff(result.tau_applied, axis=0)).sum()
     )
+
+
+def test_a_row_counts_what_the_actuators_changed_and_null_without_hardware(tmp_path):
+    real = study("panda_table_slide", duration=0.1, hardware__preset="panda")
+    real = real.with_changes({"hardware.torque_rate_scale": 0.25})
+    result = fm.studies.run_study(real, executor="serial", progress=False, keep_results=True)
+    row, run = result.row("fine_motion"), result.result("fine_motion")
+    assert row["rate_limit_events"] == run.hardware_events["rate_limit"] > 0
+    assert row["saturation_events"] == run.hardware_events["saturation"]
+    written = fm.studies.write_run_outputs(result, tmp_path, figures=False, animation=False)
+    report = (tmp_path / "report.md").read_text()
+    assert (
+        f"| nominal | fine_motion | {row['saturation_events']} | {row['rate_limit_events']} |"
+        in (report)
+    )
+    assert written
+    plain = fm.studies.run_study(
+        study("panda_table_slide", duration=0.1), executor="serial", progress=False
+    )
+    assert plain.row("fine_motion")["rate_limit_events"] is None  # not measured: no hardware

@@ -170,10 +170,32 @@ def _run_report(result: StudyResult, figures: Iterable[str]) -> str:
             f"{fmt(r['band_error_m'], 1e3)} | {fmt(r['max_abs_phi_m'], 1e3)} | "
             f"{fmt(r['max_contact_force_N'], digits=1)} | {r['status']} |"
         )
+    lines += _hardware_lines(result)
     lines += ["", "## Success rates", "", *rates_lines(result), ""]
     lines += gains_lines(result)
     lines += [*[f"![{f}]({f})" for f in figures], ""]
     return "\n".join(lines)
+
+
+def _hardware_lines(result: StudyResult) -> list[str]:
+    """The runs through a hardware model: how often the actuators changed the command."""
+    rows = [r for r in result.rows if r.get("saturation_events") is not None]
+    if not rows:
+        return []
+    lines = [
+        "",
+        "Through the hardware model ([hardware]), the control instants at which the actuators "
+        "changed the command:",
+        "",
+        "| condition | controller | saturation | rate limit |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['variant'] if r['variant'] is not None else r['condition']} | "
+            f"{r['controller']} | {r['saturation_events']} | {r['rate_limit_events']} |"
+        )
+    return lines
 
 
 def gains_lines(result: StudyResult) -> list[str]:

@@ -74,6 +74,8 @@ ROW_COLUMNS = (
     "torque_variation_Nm",
     "max_contact_force_N",
     "duration_s",
+    "saturation_events",
+    "rate_limit_events",
 )
 """The columns of a study's rows; a drawn condition's values follow, one column each
 (``truth.link_scales[1]``, ...). ``None`` (``NaN`` in a table) marks what was not measured."""
