@@ -158,7 +158,16 @@ def prose_lines(t) -> list[str]:
         "fine_motion_predicted_observer_no_estimate",
         "fine_motion_predicted_observer_robust",
     )
+    def events(rows, controller: str, key: str) -> str:
+        return f"{rows.loc[rows['controller'] == controller, key].median():g}"
+
+    sampled = "fine_motion_sampled"
     return [
+        f"rate-limited at a median {events(panda, sampled, 'rate_limit_events')} of its 1000 "
+        f"control instants and saturated at {events(panda, sampled, 'saturation_events')}",
+        f"P+O's at {events(panda, both, 'rate_limit_events')} and "
+        f"{events(panda, both, 'saturation_events')}",
+        f"rate-limited at a median {events(paper, both, 'rate_limit_events')} of its 1200",
         f"in {of(paper, both)} conditions on the paper's arm and {of(panda, both)} on the Panda",
         f"as well ({of(paper, plain)}), with a larger band error ({band(paper, plain)} median, "
         f"against {band(paper, both)})",
