@@ -158,6 +158,7 @@ def prose_lines(t) -> list[str]:
         "fine_motion_predicted_observer_no_estimate",
         "fine_motion_predicted_observer_robust",
     )
+
     def events(rows, controller: str, key: str) -> str:
         return f"{rows.loc[rows['controller'] == controller, key].median():g}"
 
