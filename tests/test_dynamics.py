@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import finemotion as fm
 
-# The paper's arm (DESIGN §9), written here from the textbook 2-link formulas.
+# The paper's arm, written here from the textbook 2-link formulas.
 L1, LC1, LC2 = 1.0, 0.42, 0.57
 M1, M2, I1, I2 = 10.0, 7.0, 0.2, 0.1
 G = 9.81

@@ -51,6 +51,24 @@ def test_ci_runs_both_readme_commands_each_in_a_fresh_venv():
         assert extracted == _block_after(marker)[0]
 
 
+def test_the_license_is_pyprojects_and_the_changelog_names_the_version():
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    license_text = (REPO / "LICENSE").read_text()
+    assert project["license"] == "BSD-3-Clause"
+    assert license_text.startswith("BSD 3-Clause License")
+    assert "Neither the name of the copyright holder nor the names of its" in license_text
+    changelog = (REPO / "CHANGELOG.md").read_text()
+    assert f"## {project['version']}" in changelog
+    title = "Adaptive Control for Robot Manipulators Executing Fine Motion Tasks"
+    assert f'*"{title}"*' in README
+    assert f'*"{title}"*' in (REPO / "docs" / "index.md").read_text()
+
+
 def test_paper_urdf_is_the_packaged_one():
     top = REPO / "urdf" / "planar_2dof.urdf"
     packaged = REPO / "finemotion" / "urdf" / "planar_2dof.urdf"

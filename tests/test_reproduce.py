@@ -93,6 +93,10 @@ def test_sampled_stabilizer_keeps_the_band_with_smooth_torques(full):
 def test_report_states_each_claim_and_shows_the_figures(full):
     out, summary = full
     report = (out / "report.md").read_text()
+    # The paper, cited by its title (no authors, venue or year: the text gives none).
+    assert "The paper: *Adaptive Control for Robot Manipulators Executing Fine Motion Tasks*." in (
+        report
+    )
     assert [c["verdict"] for c in summary["claims"]] == ["partly", "partly", "agrees", "partly"]
     for claim in summary["claims"]:
         assert claim["claim"] in report
