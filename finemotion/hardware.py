@@ -6,7 +6,8 @@ state, and the torque it computes passes through the **actuators** before it rea
 arm; the true arm may also have **joint friction** its model lacks. Every effect is
 optional and off by default; with all of them off a run is, bit for bit, the run without a
 ``Hardware``. Each effect is a small object with its equation (:class:`Encoder`,
-:class:`GaussianNoise`, :class:`DifferencedVelocity`, :class:`VelocityObserver`,
+:class:`GaussianNoise`, :class:`DifferencedVelocity`, :class:`VelocityObserver` (with
+:class:`ObservedVelocity`),
 :class:`Delay`, :class:`RateLimit`, :class:`Saturation`, :class:`ActuatorLag`,
 :class:`JointFriction`); a :class:`HardwareLoop` chains the ones a ``Hardware`` turns on,
 in the order below.
@@ -72,6 +73,7 @@ __all__ = [
     "Hardware",
     "HardwareLoop",
     "JointFriction",
+    "ObservedVelocity",
     "RateLimit",
     "Saturation",
     "VelocityObserver",
@@ -376,8 +378,13 @@ class VelocityObserver:
         self.pole = p
         self.alpha = 1.0 - p * p
         self.beta = (1.0 - p) ** 2
-        self.position: FloatArray | None = None
-        self.velocity: FloatArray | None = None
+        self.position: FloatArray = np.zeros(0)
+        self.velocity: FloatArray = np.zeros(0)
+
+    @property
+    def started(self) -> bool:
+        """Whether :meth:`start` gave it a first reading."""
+        return self.position.size > 0
 
     def start(self, y: FloatArray, velocity: FloatArray) -> None:
         """Start at the reading ``y`` with the velocity ``velocity``."""
@@ -386,7 +393,7 @@ class VelocityObserver:
     def update(self, y: FloatArray, acceleration: FloatArray) -> FloatArray:
         """The velocity estimate after the reading ``y``; ``acceleration`` is the model's
         over the period just ended."""
-        if self.position is None or self.velocity is None:
+        if not self.started:
             raise RuntimeError("VelocityObserver.update before start")
         T = self.period
         predicted_q = self.position + T * self.velocity + (0.5 * T * T) * acceleration
@@ -395,6 +402,26 @@ class VelocityObserver:
         self.position = predicted_q + self.alpha * r
         self.velocity = predicted_v + (self.beta / T) * r
         return self.velocity
+
+
+class ObservedVelocity:
+    """A :class:`VelocityObserver` driven by the controller's model: the acceleration it
+    predicts with is ``M̂⁻¹(q̂) (tau_sent − n̂(q̂, v̂))``, for the command the controller sent
+    over the period just ended. The arm starts at rest."""
+
+    def __init__(self, observer: VelocityObserver, model: Robot) -> None:
+        self.observer, self.model = observer, model
+
+    def __call__(self, angles: FloatArray, sent: FloatArray | None) -> FloatArray:
+        observer, model = self.observer, self.model
+        if not observer.started or sent is None:
+            observer.start(angles, np.zeros_like(angles))
+            return np.zeros_like(angles)
+        q_hat = observer.position
+        if model.nq != model.nv:
+            q_hat = model.configuration_from_angles(q_hat)
+        acceleration = model.forward_dynamics(q_hat, observer.velocity, sent)
+        return observer.update(angles, acceleration).copy()
 
 
 # ---------------------------------------------------------------------- the chain
@@ -420,7 +447,7 @@ class HardwareLoop:
     rng: np.random.Generator = field(init=False)
     encoder: Encoder | None = field(init=False)
     position_noise: GaussianNoise | None = field(init=False)
-    velocity: DifferencedVelocity | VelocityObserver | None = field(init=False)
+    velocity: DifferencedVelocity | ObservedVelocity | None = field(init=False)
     delay: Delay = field(init=False)
     torque_noise: GaussianNoise | None = field(init=False)
     rate_limit: RateLimit | None = field(init=False)
@@ -450,7 +477,8 @@ class HardwareLoop:
                     name="velocity",
                     value=h.velocity,
                 )
-            self.velocity = VelocityObserver(self.period, float(h.velocity_cutoff or 0.0))
+            observer = VelocityObserver(self.period, float(h.velocity_cutoff or 0.0))
+            self.velocity = ObservedVelocity(observer, self.model)
         self.delay = Delay(h.delay_periods)
         sigma = _per_joint(h.torque_noise, nv, "torque_noise")
         self.torque_noise = GaussianNoise(sigma, self.rng) if np.any(sigma > 0.0) else None
@@ -520,25 +548,12 @@ class HardwareLoop:
             angles = self.position_noise(angles)
         if self.velocity is None:
             v_m = v.copy()
-        elif isinstance(self.velocity, VelocityObserver):
-            v_m = self._observed(self.velocity, angles)
+        elif isinstance(self.velocity, ObservedVelocity):
+            v_m = self.velocity(angles, self._sent)
         else:
             v_m = self.velocity(angles)
         q_m = robot.configuration_from_angles(angles) if robot.nq != robot.nv else angles
         return self.delay((q_m, v_m))
-
-    def _observed(self, observer: VelocityObserver, angles: FloatArray) -> FloatArray:
-        model = self.model
-        assert model is not None
-        if observer.velocity is None or self._sent is None:
-            observer.start(angles, np.zeros_like(angles))  # the arm starts at rest
-            return np.zeros_like(angles)
-        assert observer.position is not None
-        q_hat = observer.position
-        if model.nq != model.nv:
-            q_hat = model.configuration_from_angles(q_hat)
-        acceleration = model.forward_dynamics(q_hat, observer.velocity, self._sent)
-        return observer.update(angles, acceleration).copy()
 
     @property
     def measured(self) -> list[tuple[FloatArray, FloatArray]]:
@@ -550,7 +565,7 @@ class HardwareLoop:
     def command(self, tau: FloatArray) -> FloatArray:
         """The torque the actuators aim at for this period, from the controller's command."""
         out = tau.copy()
-        if isinstance(self.velocity, VelocityObserver):
+        if isinstance(self.velocity, ObservedVelocity):
             # What the controller knows it sent: clipped at the limits, without the noise.
             limits = self.limits
             self._sent = (tau if limits is None else np.clip(tau, -limits, limits)).copy()

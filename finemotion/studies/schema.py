@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from finemotion.errors import ConfigError
-from finemotion.hardware import PRESETS
+from finemotion.hardware import PRESETS, VELOCITY_ESTIMATES
 from finemotion.simulation import MAX_STEPS
 from finemotion.studies.build import (
     PLANNING_PERIOD,
@@ -174,8 +174,8 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
         "a whole number from 0 to 1000, or 'hardware' (the [hardware] delay)",
     ),
     "velocity_kind": (
-        lambda v: v in ("exact", "difference", "filtered", "observer"),
-        "'exact', 'difference', 'filtered' or 'observer'",
+        lambda v: v in VELOCITY_ESTIMATES,
+        ", ".join(f"'{v}'" for v in VELOCITY_ESTIMATES[:-1]) + f" or '{VELOCITY_ESTIMATES[-1]}'",
     ),
     "torque_limits": (
         lambda v: v == "urdf" or _gain(False)(v),
