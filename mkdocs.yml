@@ -1,14 +1,22 @@
 site_name: finemotion
 site_description: Adaptive control of robot arms executing fine motion tasks, on Pinocchio
 strict: true
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 docs_dir: docs
 theme:
   name: material
   font: false
   features:
     - navigation.sections
+    - navigation.indexes
+    - content.code.copy
 plugins:
   - search
+  - autorefs
   - mkdocs-jupyter:
       execute: false
       include_source: true
@@ -21,11 +29,23 @@ plugins:
             show_root_heading: true
             heading_level: 3
             merge_init_into_class: true
+hooks:
+  - docs_hooks.py
+exclude_docs: |
+  *.py
 markdown_extensions:
   - admonition
+  - attr_list
+  - md_in_html
   - tables
   - toc:
       permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.highlight:
+      anchor_linenums: false
+  - pymdownx.inlinehilite
+  - pymdownx.superfences
 nav:
   - Getting started: index.md
   - Concepts:
@@ -58,4 +78,16 @@ nav:
       - "The campaign's report": campaigns/paper_claim_realistic/report.md
   - Bring your own URDF arm: own_arm.md
   - Arm zoo: zoo.md
-  - API reference: api.md
+  - API reference:
+      - api/index.md
+      - Robot and dynamics: api/robot.md
+      - Surfaces and the constraint: api/surfaces.md
+      - Trajectories: api/trajectories.md
+      - Controllers and gain design: api/controllers.md
+      - Stabilizers: api/stabilizers.md
+      - Plants, simulation and results: api/simulation.md
+      - Sensing and actuation: api/hardware.md
+      - Identification: api/identification.md
+      - Studies and campaigns: api/studies.md
+      - Plots and animations: api/plotting.md
+      - Errors and warnings: api/errors.md

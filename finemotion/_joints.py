@@ -96,7 +96,7 @@ class JointLimits:
     def wrapped(self, q: FloatArray, reference: FloatArray) -> FloatArray:
         """``q`` with each revolute angle moved by whole turns into its limits, to the
         equivalent nearest ``reference``'s angle; angles with no equivalent within the
-        limits stay as they are (:meth:`violation` finds them)."""
+        limits stay as they are (`violation` finds them)."""
         k_min, k_max = self.turns(q)
         ideal = np.round((reference[self.index] - q[self.index]) / _TWO_PI)
         k = np.where(self.periodic & (k_min <= k_max), np.clip(ideal, k_min, k_max), 0.0)
@@ -111,7 +111,7 @@ class JointLimits:
         return out
 
     def violation(self, q: FloatArray) -> int | None:
-        """The first limited joint (its position in :attr:`names`) whose coordinate in
+        """The first limited joint (its position in `names`) whose coordinate in
         ``q`` lies outside its limits, or ``None``."""
         value = q[self.index]
         outside = (value < self.lower - LIMIT_TOLERANCE) | (value > self.upper + LIMIT_TOLERANCE)

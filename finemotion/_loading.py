@@ -1,8 +1,8 @@
 """Building Pinocchio models from URDF files and example-robot-data (private).
 
 Everything a URDF file can get wrong that urdfdom lets through is checked here, once,
-for :meth:`Robot.from_urdf <finemotion.Robot.from_urdf>` and
-:meth:`Robot.from_example <finemotion.Robot.from_example>` alike: the inertial values
+for [`Robot.from_urdf`][finemotion.Robot.from_urdf] and
+[`Robot.from_example`][finemotion.Robot.from_example] alike: the inertial values
 are read from the XML (urdfdom reads a mass written as text or ``nan`` as 0), each moving
 body (fixed links merged) must be physical, joint axes non-zero, damping non-negative,
 ``<mimic>`` joints locked, and the mass matrix positive definite at the reference posture.
@@ -323,7 +323,7 @@ def outside_limits(model: pin.Model, q: np.ndarray) -> list[str]:
 
 def reference_configuration(model: pin.Model, srdf: Path | None, posture: str | None) -> np.ndarray:
     """The SRDF's named posture of ``model`` if it lies within the joint limits, else the
-    mid-range posture (:func:`mid_range_configuration`), shape (nq,)."""
+    mid-range posture (`mid_range_configuration`), shape (nq,)."""
     if srdf is None or posture is None or not srdf.is_file():
         return mid_range_configuration(model)
     with _captured_stderr():
@@ -408,7 +408,7 @@ def build_urdf_model(
 ) -> LoadedModel:
     """Build and check a fixed-base model from a URDF file, optionally locking joints.
 
-    ``<mimic>`` joints must be locked (:class:`~finemotion.MimicJointError` otherwise);
+    ``<mimic>`` joints must be locked ([`MimicJointError`][finemotion.MimicJointError] otherwise);
     their leader may stay free, and a mimic joint locked at ``nan`` is placed at
     ``multiplier * leader + offset`` of the reference posture.
 
@@ -639,7 +639,7 @@ def check_bodies(model: pin.Model, source: str) -> None:
 
 def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
     """``M(q)`` is positive definite: its smallest eigenvalue exceeds
-    :data:`MASS_MATRIX_TOLERANCE` times its largest.
+    `MASS_MATRIX_TOLERANCE` times its largest.
 
     Raises:
         NonPhysicalModelError: naming the joint that moves most along the weakest direction.
@@ -668,7 +668,8 @@ def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
 
 
 def warn_friction(model: pin.Model, source: str) -> None:
-    """Warn once (:class:`~finemotion.UnmodelledFrictionWarning`) if any joint has Coulomb
+    """Warn once ([`UnmodelledFrictionWarning`][finemotion.UnmodelledFrictionWarning]) if any
+    joint has Coulomb
     friction, which no plant of finemotion applies."""
     friction = {
         model.names[j]: float(model.friction[model.joints[j].idx_v])
@@ -733,7 +734,7 @@ def example_urdf(name: str) -> ExampleFiles:
     Raises:
         UnknownRobotError: no such example (names listed).
         FloatingBaseError: a legged or mobile robot (example-robot-data adds a free-flyer),
-            except the desk arms of :data:`FIXED_BASE_EXAMPLES`.
+            except the desk arms of `FIXED_BASE_EXAMPLES`.
         ModelLoadError: an SDF-only example, or an example mapped to another arm's file.
     """
     try:

@@ -31,5 +31,5 @@ def strict_json(value: Any) -> Any:
 
 
 def dumps(value: Any, **kwargs: Any) -> str:
-    """``json.dumps`` of :func:`strict_json` ``(value)``, refusing any NaN left."""
+    """``json.dumps`` of `strict_json` ``(value)``, refusing any NaN left."""
     return json.dumps(strict_json(value), allow_nan=False, **kwargs)

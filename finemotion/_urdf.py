@@ -1,4 +1,4 @@
-"""Writing a :class:`~finemotion.Robot` back to URDF through yourdfpy (private)."""
+"""Writing a [`Robot`][finemotion.Robot] back to URDF through yourdfpy (private)."""
 
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def _lock(joint: yourdfpy.Joint, position: float) -> None:
 
 
 def write_urdf(robot: Robot, path: Path, *, geometry: bool = True) -> Path:
-    """Write ``robot`` to ``path`` as URDF; see :meth:`Robot.to_urdf`.
+    """Write ``robot`` to ``path`` as URDF; see [`Robot.to_urdf`][finemotion.Robot.to_urdf].
 
     With ``geometry=False`` the links keep their inertials only (no visual or collision
     elements), for engines that would try to open the meshes.

@@ -64,7 +64,7 @@ def shaped(x: ArrayLike, size: int, name: str) -> FloatArray:
     """Return ``x`` as a float vector of shape ``(size,)`` or raise; finiteness unchecked.
 
     For inputs whose non-finite values surely reach the result: pair it with
-    :func:`finite_result`, which checks once for all of them.
+    `finite_result`, which checks once for all of them.
     """
     return _as_vector(x, size, name)
 

@@ -151,7 +151,7 @@ def _floor_control(controller: Any, q: FloatArray, v: FloatArray) -> Callable[[]
 def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
     """µs per control step and per plant step, their Pinocchio floors, and a real-time factor.
 
-    The task is the robot's shipped scenario (:data:`STEP_STUDIES`), built by the study
+    The task is the robot's shipped scenario (`STEP_STUDIES`), built by the study
     factory, with the paper's sliding-mode stabilizer, sampled at 1 kHz for 3 s.
     """
     from finemotion.simulation import simulate
@@ -214,7 +214,8 @@ def run_benchmarks(
     ``slotine_li_regressor`` (the polarization of the Theory page) and one ``crba`` for
     ``mass_matrix``) and their ``ratio``. ``slotine_li_regressor`` is the checked
     ``Robot`` method; ``slotine_li_regressor_kernel`` is
-    :func:`finemotion.slotine_li_regressor` on a model and data, without argument
+    [`finemotion.slotine_li_regressor`][finemotion.slotine_li_regressor] on a model and data,
+    without argument
     checks, as a control loop calls it.
     """
     rng = np.random.default_rng(seed)

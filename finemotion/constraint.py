@@ -73,18 +73,30 @@ class ConstraintState:
 class Constraint:
     """A robot's tool point held on a growth surface: ``phi(q) = Theta(p(q)) - delta = 0``.
 
+    Theory: [the growth surface and the constraint][the-growth-surface-and-the-constraint],
+    [the joint-space decomposition][theory-decomposition].
+
     Args:
         robot: the arm; the constraint keeps its own copy of the (kinematic) model, so
             the same constraint serves a plant and a controller whose inertias differ.
         surface: the object's surface ``Theta``.
         clearance: ``delta >= 0``, the distance of the growth surface from the object [m].
         partition: the ``m`` joints of ``q2`` (names or velocity indices); ``None`` lets
-            :meth:`choose_partition` pick them, or the first configuration seen.
+            [`choose_partition`][finemotion.Constraint.choose_partition] pick them, or the first
+            configuration seen.
         max_condition: the largest ``|J_phi| |J2^{-1}|`` accepted; beyond it
-            :class:`SingularConstraintError` is raised.
+            [`SingularConstraintError`][finemotion.SingularConstraintError] is raised.
 
     Raises:
         ConfigError: a negative clearance, a surface with ``m >= nv``, a bad partition.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> arm = fm.paper_arm()
+        >>> mirror = fm.PlaneSurface(point=[1.2, 0, 0], normal=[-1, 0, 0])   # free space at x < 1.2
+        >>> task = fm.Constraint(arm, mirror, clearance=0.001)
+        >>> round(float(task.phi([-0.88, 1.67])[0]), 5)    # [m]: 1.2 mm past the growth surface
+        -0.00123
     """
 
     def __init__(
@@ -160,7 +172,8 @@ class Constraint:
 
     @property
     def q2_indices(self) -> tuple[int, ...]:
-        """Velocity indices of the ``m`` joints ``q2`` (same as :attr:`partition`)."""
+        """Velocity indices of the ``m`` joints ``q2`` (same as
+        [`partition`][finemotion.Constraint.partition])."""
         return self._require_partition(None)
 
     def __repr__(self) -> str:
@@ -255,6 +268,8 @@ class Constraint:
     def choose_partition(self, configurations: Iterable[ArrayLike]) -> tuple[int, ...]:
         """Fix the partition: the ``m`` joints whose ``J2`` is best conditioned over the
         configurations (the smallest worst-case ``|J_phi| |J2^{-1}|``).
+
+        Theory: [the partition choice][the-partition-choice].
 
         If the partition is already set, it is kept and returned; a run never switches
         partition.
@@ -382,7 +397,7 @@ class Constraint:
         No argument checks, and no partition needed. ``phi_dot = J_phi v`` and
         ``gamma = Jdot_phi v``; ``Q`` and ``Qdot`` are never formed (a controller lifts its
         reference velocity onto the tangent space directly, see
-        :meth:`FineMotionController.step <finemotion.FineMotionController.step>`).
+        `FineMotionController.step`).
         """
         _, _, J_p, dJ_p, theta, G, HX = self._second_order(q, v)
         return theta - self._delta, G @ J_p, HX @ J_p + G @ dJ_p
@@ -390,11 +405,13 @@ class Constraint:
     def checked_condition(self, J_phi: FloatArray, q: FloatArray) -> float:
         """``|J_phi| |J2^{-1}|`` for the set partition, from a ``J_phi`` already computed.
 
-        The hot-path counterpart of :meth:`condition_number` (no argument checks; the
+        The hot-path counterpart of [`condition_number`][finemotion.Constraint.condition_number]
+        (no argument checks; the
         partition must be set).
 
         Raises:
-            SingularConstraintError: it exceeds :attr:`max_condition`.
+            SingularConstraintError: it exceeds
+                [`max_condition`][finemotion.Constraint.max_condition].
         """
         if self._m == 1:
             row = J_phi[0]

@@ -7,7 +7,7 @@ I_xz, I_yz, I_zz)`` with the inertia about the joint frame's origin — followed
 viscous coefficient per velocity coordinate (the diagonal of ``B0``).
 
 The functions here work on a ``pin.Model`` and a ``pin.Data`` that the caller owns;
-:class:`finemotion.Robot` wraps them with argument checks.
+[`finemotion.Robot`][finemotion.Robot] wraps them with argument checks.
 """
 
 from __future__ import annotations
@@ -43,7 +43,8 @@ def model_parameters(model: pin.Model) -> FloatArray:
 
 
 def set_model_parameters(model: pin.Model, theta: FloatArray) -> None:
-    """Write ``theta`` (the layout of :func:`model_parameters`) into ``model``, in place."""
+    """Write ``theta`` (the layout of [`model_parameters`][finemotion.model_parameters]) into
+    ``model``, in place."""
     n10 = 10 * (model.njoints - 1)
     for j in range(1, model.njoints):
         model.inertias[j] = pin.Inertia.FromDynamicParameters(theta[10 * (j - 1) : 10 * j])
@@ -99,6 +100,8 @@ def slotine_li_regressor(
 ) -> FloatArray:
     """Slotine–Li regressor ``Y_r`` with ``Y_r theta = M a_r + C(q, v) v_r + g + B0 v_r`` (eq. 16).
 
+    Theory: [the exact Slotine–Li regressor by polarization][the-exact-slotine-li-regressor].
+
     ``c(x) = C(q, x) x`` is a quadratic form whose polar form is the Christoffel
     product, ``c(a v + b w) = a^2 c(v) + 2 a b C(q, v) w + b^2 c(w)``. Two plain
     regressor calls at the same acceleration then give ``Y_r`` exactly::
@@ -138,7 +141,8 @@ def slotine_li_rigid_body_regressor(
     """The rigid-body columns of ``Y_r``, shape (nv, 10 n_bodies): the control loops' kernel.
 
     ``(5 Y(q, (v + v_r)/sqrt 5, a_r) - Y(q, v - v_r, a_r)) / 4`` (see
-    :func:`slotine_li_regressor`); the viscous columns ``diag(v_r)`` are left to the caller,
+    [`slotine_li_regressor`][finemotion.slotine_li_regressor]); the viscous columns ``diag(v_r)``
+    are left to the caller,
     which applies them to vectors (``theta_b * v_r``), cheaper than on the matrix.
     """
     Y = pin.computeJointTorqueRegressor(model, data, q, (v + v_r) * _INV_SQRT5, a_r)
@@ -159,6 +163,8 @@ def constrained_multiplier(
     drift: FloatArray,
 ) -> FloatArray:
     """The multiplier of ``M qdd + n = tau + J^T lambda`` with ``J qdd = -drift`` (eqs. 4–5).
+
+    Theory: [the constrained dynamics][the-constrained-dynamics].
 
     Pinocchio's constrained forward dynamics of ``model`` (deprecated in C++, so kept
     behind this one function). ``model``'s damping is not included: pass it in ``tau``.

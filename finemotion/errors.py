@@ -1,6 +1,7 @@
 """Exceptions and warnings of finemotion.
 
-Every error derives from :class:`FinemotionError`; each subclass names one cause.
+Every error derives from [`FinemotionError`][finemotion.FinemotionError]; each subclass names one
+cause.
 The message holds the bad value and the valid options, and the exception keeps
 the values that caused it as attributes, so that a caller can act on them.
 """
@@ -394,7 +395,7 @@ class IKError(FinemotionError):
     Attributes:
         time: the path time where it failed [s].
         residual: the smallest Cartesian error left [m] (0 when only a limit failed).
-        reason: one of :attr:`REASONS`.
+        reason: one of `REASONS`.
         q: the last (best) iterate, shape (nq,).
         start: the start the best iterate came from, shape (nq,), or ``None``.
         joint: the joint whose limit failed, or ``None``.

@@ -1,15 +1,21 @@
 """What a real arm does between the controller and the rigid-body dynamics.
 
-A :class:`Hardware` sits inside :func:`~finemotion.simulate` under sampled control. At each
+A [`Hardware`][finemotion.Hardware] sits inside [`simulate`][finemotion.simulate] under sampled
+control. At each
 control instant ``t_k = k T`` the controller sees a **measurement** instead of the true
 state, and the torque it computes passes through the **actuators** before it reaches the
 arm; the true arm may also have **joint friction** its model lacks. Every effect is
 optional and off by default; with all of them off a run is, bit for bit, the run without a
-``Hardware``. Each effect is a small object with its equation (:class:`Encoder`,
-:class:`GaussianNoise`, :class:`DifferencedVelocity`, :class:`VelocityObserver` (with
-:class:`ObservedVelocity`),
-:class:`Delay`, :class:`RateLimit`, :class:`Saturation`, :class:`ActuatorLag`,
-:class:`JointFriction`); a :class:`HardwareLoop` chains the ones a ``Hardware`` turns on,
+``Hardware``. Each effect is a small object with its equation
+([`Encoder`][finemotion.hardware.Encoder],
+[`GaussianNoise`][finemotion.hardware.GaussianNoise],
+[`DifferencedVelocity`][finemotion.hardware.DifferencedVelocity],
+[`VelocityObserver`][finemotion.VelocityObserver] (with
+[`ObservedVelocity`][finemotion.hardware.ObservedVelocity]),
+[`Delay`][finemotion.hardware.Delay], [`RateLimit`][finemotion.hardware.RateLimit],
+[`Saturation`][finemotion.hardware.Saturation], [`ActuatorLag`][finemotion.hardware.ActuatorLag],
+[`JointFriction`][finemotion.hardware.JointFriction]); a
+[`HardwareLoop`][finemotion.hardware.HardwareLoop] chains the ones a ``Hardware`` turns on,
 in the order below.
 
 Sensing, in this order, at each control instant:
@@ -21,7 +27,8 @@ Sensing, in this order, at each control instant:
   (``v_m[k] = (q_m[k] - q_m[k-1]) / T``), ``'filtered'`` (that difference through a
   first-order low-pass filter of cutoff ``f_c``:
   ``v_f[k] = v_f[k-1] + a (v_m[k] - v_f[k-1])``, ``a = 1 - exp(-2 pi f_c T)``) or
-  ``'observer'`` (a :class:`VelocityObserver`: the controller's model predicts the
+  ``'observer'`` (a [`VelocityObserver`][finemotion.VelocityObserver]: the controller's model
+  predicts the
   motion under the command it sent, and the encoder corrects the prediction);
 - a delay of ``d`` whole control periods: the controller at ``t_k`` sees the measurement
   of ``t_{k-d}`` (the first ``d`` instants see the first measurement).
@@ -106,6 +113,14 @@ class Hardware:
         stribeck_friction: ``F_s``, the breakaway level, >= ``F_c`` (``None``: ``F_c``) [N m].
         stribeck_velocity: ``v_s`` [rad/s].
         seed: the noises' random seed.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> encoders_and_delay = fm.Hardware(counts_per_revolution=2**20, velocity="observer",
+        ...                                  velocity_cutoff=100.0, delay_periods=1)
+        >>> period, panda = fm.hardware.hardware_preset("panda")
+        >>> period, panda.torque_rate_limit    # [s], [N m/s]
+        (0.001, 1000.0)
     """
 
     counts_per_revolution: int | None = None
@@ -238,7 +253,7 @@ class DifferencedVelocity:
 
 class Delay:
     """A delay of ``d`` whole control periods: ``y[k] = x[k - d]`` (the first ``d`` instants
-    see the first value). It keeps every value pushed (:attr:`history`)."""
+    see the first value). It keeps every value pushed (`history`)."""
 
     def __init__(self, periods: int) -> None:
         self.periods = periods
@@ -251,7 +266,7 @@ class Delay:
 
 class RateLimit:
     """A torque-rate limit, ``|tau[k] - tau[k-1]| <= r T`` per joint; counts the instants it
-    changed the command (:attr:`events`)."""
+    changed the command (`events`)."""
 
     def __init__(self, rate: FloatArray, period: float) -> None:
         self.step = rate * period
@@ -273,7 +288,7 @@ class RateLimit:
 
 class Saturation:
     """Saturation at the limits, ``|tau| <= tau_max`` per joint; counts the instants it
-    clipped the command (:attr:`events`)."""
+    clipped the command (`events`)."""
 
     def __init__(self, limits: FloatArray) -> None:
         self.limits = limits
@@ -351,6 +366,8 @@ class JointFriction:
 class VelocityObserver:
     """A second-order velocity observer on the encoder, driven by the model's acceleration.
 
+    Theory: [the velocity observer][the-velocity-observer].
+
     Between two control instants the observer predicts the motion under the acceleration
     ``a`` the controller's model gives for the command it sent (held over the period),
     then corrects with the encoder's reading ``y``::
@@ -383,7 +400,7 @@ class VelocityObserver:
 
     @property
     def started(self) -> bool:
-        """Whether :meth:`start` gave it a first reading."""
+        """Whether [`start`][finemotion.VelocityObserver.start] gave it a first reading."""
         return self.position.size > 0
 
     def start(self, y: FloatArray, velocity: FloatArray) -> None:
@@ -405,7 +422,8 @@ class VelocityObserver:
 
 
 class ObservedVelocity:
-    """A :class:`VelocityObserver` driven by the controller's model: the acceleration it
+    """A [`VelocityObserver`][finemotion.VelocityObserver] driven by the controller's model: the
+    acceleration it
     predicts with is ``M̂⁻¹(q̂) (tau_sent − n̂(q̂, v̂))``, for the command the controller sent
     over the period just ended. The arm starts at rest."""
 
@@ -429,7 +447,8 @@ class ObservedVelocity:
 
 @dataclass
 class HardwareLoop:
-    """One run's chain of effects, built from a :class:`Hardware`: the sensing (encoder,
+    """One run's chain of effects, built from a [`Hardware`][finemotion.Hardware]: the sensing
+    (encoder,
     position noise, velocity estimate, delay), the actuation (torque noise, rate limit,
     saturation, lag) and the friction; each an object of its own, ``None`` when off.
 
@@ -598,7 +617,8 @@ class HardwareLoop:
         return self.joint_friction.active
 
     def friction(self, q: FloatArray, v: FloatArray, a_free: FloatArray, h: float) -> FloatArray:
-        """The friction torque held over the next plant step (:class:`JointFriction`).
+        """The friction torque held over the next plant step
+        ([`JointFriction`][finemotion.hardware.JointFriction]).
 
         Args:
             q: the true configuration.
@@ -647,12 +667,14 @@ PRESETS: dict[str, tuple[float, dict[str, Any]]] = {
         },
     ),
 }
-"""Name -> (control period [s], :class:`Hardware` fields) of real arms (docs: On real
+"""Name -> (control period [s], [`Hardware`][finemotion.Hardware] fields) of real arms (docs: On
+real
 hardware, with every figure's source or the word "assumed")."""
 
 
 def hardware_preset(name: str, **changes: Any) -> tuple[float, Hardware]:
-    """A real arm's control period and :class:`Hardware`, with ``changes`` to its fields.
+    """A real arm's control period and [`Hardware`][finemotion.Hardware], with ``changes`` to its
+    fields.
 
     Raises:
         ConfigError: an unknown preset (the presets listed).

@@ -1,9 +1,12 @@
 """Best-guess parameters from excitation runs (paper Remark 3): record, then identify.
 
-:func:`record_excitation` drives the true arm through ``a sin(w t)`` joint trajectories
+[`record_excitation`][finemotion.record_excitation] drives the true arm through ``a sin(w t)``
+joint trajectories
 under a tracking controller and records joint positions, velocities, torques and
-accelerations; :func:`identify` fits the base parameters by (weighted) least squares on
-the stacked regressor ``Y(q, v, a) theta = tau`` and returns an :class:`Identification`.
+accelerations; [`identify`][finemotion.identify] fits the base parameters by (weighted) least
+squares on
+the stacked regressor ``Y(q, v, a) theta = tau`` and returns an
+[`Identification`][finemotion.Identification].
 """
 
 from __future__ import annotations
@@ -84,13 +87,14 @@ def record_excitation(
 ) -> ExcitationData:
     """Run the true arm through ``a sin(w t)`` trajectories and record ``q, v, a, tau``.
 
-    One run per (amplitude, frequency) pair (:func:`excitation_family`) about ``q0``
+    One run per (amplitude, frequency) pair ([`excitation_family`][finemotion.excitation_family])
+    about ``q0``
     (default the reference posture), or the given ``trajectories``. Without noise the
     accelerations are the simulation's own (the true forward dynamics at the logged
     state and torque). With ``noise_std > 0``, Gaussian noise is added to the logged
     positions [rad] and torques [N m], and ``v`` and ``a`` are the first and second
     derivatives of a Savitzky–Golay fit of the noisy positions (window
-    :data:`SAVGOL_WINDOW`, order :data:`SAVGOL_ORDER`), as on a real arm.
+    `SAVGOL_WINDOW`, order `SAVGOL_ORDER`), as on a real arm.
 
     Args:
         plant_robot: the true arm.
@@ -98,7 +102,7 @@ def record_excitation(
             torque on ``plant_robot`` with poles (-20, -25).
         dt: the integration and logging step [s].
         rng: random generator for the noise.
-        plant: the physics that plays the true arm (:data:`~finemotion.plants.PLANT_NAMES`);
+        plant: the physics that plays the true arm ([`PLANT_NAMES`][finemotion.plants.PLANT_NAMES]);
             the noise-free accelerations are that plant's own.
     """
     duration = check.positive(duration, "duration")
@@ -172,10 +176,11 @@ def record_excitation(
 
 @dataclass(frozen=True, kw_only=True)
 class Identification:
-    """The result of :func:`identify`.
+    """The result of [`identify`][finemotion.identify].
 
     Attributes:
-        parameters: a full ``theta`` (as :func:`~finemotion.model_parameters` lays it out)
+        parameters: a full ``theta`` (as [`model_parameters`][finemotion.model_parameters] lays it
+            out)
             with the identified base values; the unidentifiable directions keep the
             prior's values.
         base: the base-parameter structure used.
@@ -355,16 +360,17 @@ def identify(
     """Fit the base parameters of ``robot`` to recorded data by weighted least squares.
 
     ``Y(q, v, a) theta = tau`` stacked over every sample, reduced to the base columns
-    (:meth:`Robot.base_parameters`, pivoted QR at ``tolerance``), each joint's rows scaled
+    ([`Robot.base_parameters`][finemotion.Robot.base_parameters], pivoted QR at ``tolerance``),
+    each joint's rows scaled
     by ``weights`` (e.g. the inverse of its torque-noise level; default equal).
 
     Args:
         robot: the arm's structure, and the prior for the unidentifiable directions.
-        data: from :func:`record_excitation`.
+        data: from [`record_excitation`][finemotion.record_excitation].
         method: ``"least_squares"``.
         physically_consistent: fit each body's log-Cholesky parameters instead
             (``pin.LogCholeskyParameters``, scipy's ``least_squares``, a weak pull of
-            :data:`PRIOR_WEIGHT` towards the prior for the unseen directions, damping
+            `PRIOR_WEIGHT` towards the prior for the unseen directions, damping
             bounded at 0): every body's pseudo-inertia is positive definite, so the
             estimate is a valid robot (positive masses, triangle inequalities).
         weights: per-joint weights, shape (nv,), > 0.

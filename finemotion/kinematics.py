@@ -1,15 +1,18 @@
 """The tool point's kinematics, and the one Newton solver every inverse problem uses.
 
-:class:`ToolKinematics` owns a private Pinocchio model and data: each owner (a robot, a
+[`ToolKinematics`][finemotion.ToolKinematics] owns a private Pinocchio model and data: each owner
+(a robot, a
 constraint, a plant, a planner, the simulation's measurements) makes its own with
-:meth:`Robot.tool_kinematics <finemotion.Robot.tool_kinematics>`, so that no two owners
+[`Robot.tool_kinematics`][finemotion.Robot.tool_kinematics], so that no two owners
 share kinematic state. It runs forward kinematics once per call and returns what the
 caller needs from that pass.
 
-:func:`solve_newton` is the damped least-squares Newton iteration behind every inverse
-problem of the package: the tool point onto a target (:func:`~finemotion.plan_on_surface`,
+[`solve_newton`][finemotion.solve_newton] is the damped least-squares Newton iteration behind
+every inverse
+problem of the package: the tool point onto a target
+([`plan_on_surface`][finemotion.plan_on_surface],
 a scenario's moved start) and a configuration onto the growth surface
-(:meth:`Constraint.project <finemotion.Constraint.project>`).
+([`Constraint.project`][finemotion.Constraint.project]).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 class ToolKinematics:
     """Position, velocity and Jacobians of one frame's point, on a private model and data.
 
-    Build it with :meth:`Robot.tool_kinematics <finemotion.Robot.tool_kinematics>`. No
+    Build it with [`Robot.tool_kinematics`][finemotion.Robot.tool_kinematics]. No
     method checks its arguments: the callers are the library's loops, which check once.
 
     Args:
@@ -129,7 +132,7 @@ class ToolKinematics:
 
 @dataclass(frozen=True)
 class NewtonResult:
-    """What :func:`solve_newton` ended with.
+    """What [`solve_newton`][finemotion.solve_newton] ended with.
 
     Attributes:
         q: the best iterate (smallest residual norm).

@@ -1,12 +1,17 @@
 """Plots of simulation results (matplotlib): one result or several to compare.
 
 Every function takes a result or a mapping ``{label: result}``, draws on ``ax`` (a new
-figure when ``None``), and returns the axes. One colour per label, the same in every
-plot of a call. Import costs nothing until a function is called.
+figure when ``None``), and returns the axes. Every label has its own colour
+([`controller_colours`][finemotion.plot.controller_colours]: the shipped controllers' are
+fixed, any other label's is fixed by its name), every axis is labelled with its unit, and
+legends sit outside the data. Import costs nothing until a function is called.
 """
 
 from __future__ import annotations
 
+import colorsys
+import re
+import zlib
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -42,32 +47,89 @@ Results = SimulationResult | Mapping[str, SimulationResult]
 _PALETTE = {
     "computed_torque": "#d62728",
     "slotine_li": "#ff7f0e",
+    "fine_motion": "#08519c",
     "fine_motion_baumgarte": "#9467bd",
     "fine_motion_sliding": "#1f77b4",
     "fine_motion_sampled_sliding": "#2ca02c",
 }
+"""The shipped controllers' colours, by exact name."""
+
+_SPARE = (
+    "#8c564b",  # brown
+    "#e377c2",  # pink
+    "#bcbd22",  # olive
+    "#637939",  # moss
+    "#843c39",  # maroon
+    "#7b4173",  # plum
+    "#e7ba52",  # gold
+    "#17becf",  # cyan
+    "#00a087",  # teal
+    "#74c476",  # light green
+)
+"""Colours for every other label: none is black or grey (the object, the band) nor one of
+``_PALETTE``'s."""
+
+
+def _generated(k: int) -> str:
+    """The ``k``-th colour beyond ``_SPARE``: hues a golden angle apart."""
+    r, g, b = colorsys.hsv_to_rgb((0.11 + 0.618034 * k) % 1.0, 0.8, 0.85 - 0.25 * (k % 2))
+    return f"#{round(255 * r):02x}{round(255 * g):02x}{round(255 * b):02x}"
+
+
+def _controller_name(label: str) -> str:
+    """A label as a controller's name: ``"Slotine-Li"`` and ``"fine motion"`` are
+    ``slotine_li`` and ``fine_motion``."""
+    return re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
 
 
 def controller_colours(labels: list[str]) -> dict[str, str]:
-    """A fixed colour per controller (by run name prefix), then matplotlib's cycle."""
-    cycle = [
-        "#8c564b",
-        "#e377c2",
-        "#7f7f7f",
-        "#bcbd22",
-        "#17becf",
-        "#393b79",
-        "#637939",
-        "#843c39",
-        "#7b4173",
-        "#000000",
-    ]
-    colours = {}
-    spare = iter(cycle * 4)
+    """One colour per label, every one different, each fixed by the label where it can be.
+
+    A shipped controller's name (``fine_motion_sliding``, ``computed_torque``, ...), however
+    it is written (``"Slotine-Li"``, ``"computed torque"``), has that controller's colour;
+    any other label (a variant such as ``fine_motion_sliding_1khz``, a notebook's
+    ``"fine_motion (learned guess)"``) takes the spare colour its name hashes to (CRC-32, the
+    same in every process), or, if an earlier label of ``labels`` holds that, the next free
+    one. So a label keeps its colour from figure to figure unless two labels of one figure
+    hash alike (or name the same controller).
+
+    Examples:
+        >>> from finemotion.plot import controller_colours
+        >>> controller_colours(["computed_torque", "Slotine-Li"])
+        {'computed_torque': '#d62728', 'Slotine-Li': '#ff7f0e'}
+    """
+    colours: dict[str, str] = {}
     for label in labels:
-        match = next((c for k, c in _PALETTE.items() if label.startswith(k)), None)
-        colours[label] = match if match is not None else next(spare)
-    return colours
+        fixed = _PALETTE.get(_controller_name(label))
+        if fixed is not None and fixed not in colours.values():
+            colours[label] = fixed
+    used = set(colours.values())
+    for label in labels:
+        if label in colours:
+            continue
+        start = zlib.crc32(label.encode("utf-8")) % len(_SPARE)
+        free = [_SPARE[(start + k) % len(_SPARE)] for k in range(len(_SPARE))]
+        free = [c for c in free if c not in used]
+        extra = 0
+        while not free:
+            candidate = _generated(extra)
+            free = [candidate] if candidate not in used else []
+            extra += 1
+        colours[label] = free[0]
+        used.add(free[0])
+    return {label: colours[label] for label in labels}
+
+
+def _legend(ax: Axes, **kwargs: Any) -> None:
+    """The axes' legend to the right of its data area, where it hides no data."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(
+            loc="upper left",
+            bbox_to_anchor=(1.02, 1.0),
+            borderaxespad=0.0,
+            frameon=False,
+            **kwargs,
+        )
 
 
 def _as_mapping(results: Results) -> dict[str, SimulationResult]:
@@ -82,7 +144,7 @@ def _axes(ax: Axes | None) -> Axes:
         return ax
     import matplotlib.pyplot as plt
 
-    return plt.figure(figsize=(7, 3.5)).add_subplot()
+    return plt.figure(figsize=(8.0, 3.5), layout="constrained").add_subplot()
 
 
 def _style(kwargs: dict[str, Any], label: str, colour: str) -> dict[str, Any]:
@@ -96,6 +158,17 @@ def plot_clearance(
 
     The band is ``[0, 2 delta]``: within ``delta`` of the growth surface. Contact shows
     as the curve going below zero.
+
+    Examples:
+        >>> import matplotlib
+        >>> matplotlib.use("Agg")
+        >>> import finemotion as fm
+        >>> from finemotion import plot
+        >>> study = fm.studies.load_study("paper_mirror")
+        >>> runs = {name: fm.studies.run_one(study, name) for name in study.controllers}
+        >>> ax = plot.plot_clearance(runs)
+        >>> ax.get_ylabel()
+        'clearance [mm]'
     """
     runs = _as_mapping(results)
     ax = _axes(ax)
@@ -117,7 +190,7 @@ def plot_clearance(
         ax.axhline(1e3 * delta, color="0.5", linestyle="--", linewidth=0.8)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("clearance [mm]")
-    ax.legend(fontsize="small")
+    _legend(ax)
     return ax
 
 
@@ -132,7 +205,7 @@ def plot_tracking_error(
         ax.plot(r.t, 1e3 * r.cartesian_error[:, axis], **_style(kwargs, label, colours[label]))
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"tracking error along {'XYZ'[axis]} [mm]")
-    ax.legend(fontsize="small")
+    _legend(ax)
     return ax
 
 
@@ -154,7 +227,7 @@ def _plot_per_joint(
             )
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ylabel)
-    ax.legend(fontsize="x-small", ncol=2)
+    _legend(ax)
     return ax
 
 
@@ -185,13 +258,13 @@ def _plot_log(
             ax.semilogy(r.t, series, **_style(kwargs, label, colours[label]))
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ylabel)
-    ax.legend(fontsize="small")
+    _legend(ax)
     return ax
 
 
 def plot_condition(results: Results, *, ax: Axes | None = None, **kwargs: Any) -> Axes:
     """``|J_phi| |J2^-1|`` vs time (fine-motion runs), log scale."""
-    return _plot_log(results, "condition_number", "cond(J2) = |J_phi| |J2^-1|", ax, kwargs)
+    return _plot_log(results, "condition_number", "cond(J2) = |J_phi| |J2^-1| [-]", ax, kwargs)
 
 
 def plot_parameters(
@@ -203,19 +276,33 @@ def plot_parameters(
 ) -> Axes:
     """``theta_hat(t)`` relative to the true parameters: ``theta_hat / theta`` per entry.
 
-    Entries whose true value is zero are drawn as ``theta_hat`` itself.
+    Entries whose true value is zero are drawn as ``theta_hat`` itself (their legend entry
+    says so); entries that neither move nor have a true value are left out. Each entry has
+    its own colour.
     """
     ax = _axes(ax)
     theta = np.asarray(true_parameters, dtype=float)
-    for k in range(result.theta_hat.shape[1]):
+    shown = [
+        k
+        for k in range(result.theta_hat.shape[1])
+        if np.ptp(result.theta_hat[:, k]) > 0.0 or theta[k] != 0.0
+    ]
+    labels = {k: names[k] if names is not None else f"theta[{k}]" for k in shown}
+    colours = controller_colours(list(labels.values()))
+    for k in shown:
         scale = theta[k] if theta[k] != 0.0 else 1.0
-        label = names[k] if names is not None else f"theta[{k}]"
-        if np.ptp(result.theta_hat[:, k]) > 0.0 or theta[k] != 0.0:
-            ax.plot(result.t, result.theta_hat[:, k] / scale, linewidth=1.0, label=label)
+        label = labels[k] if theta[k] != 0.0 else f"{labels[k]} (true 0: theta_hat)"
+        ax.plot(
+            result.t,
+            result.theta_hat[:, k] / scale,
+            linewidth=1.0,
+            color=colours[labels[k]],
+            label=label,
+        )
     ax.axhline(1.0, color="black", linewidth=1.0, linestyle="--")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("theta_hat / theta")
-    ax.legend(fontsize="xx-small", ncol=3)
+    ax.set_ylabel("theta_hat / theta [-]")
+    _legend(ax, ncol=1 if len(shown) <= 10 else 2)
     return ax
 
 
@@ -226,113 +313,349 @@ def plot_lyapunov(results: Results, *, ax: Axes | None = None, **kwargs: Any) ->
 
 # ---------------------------------------------------------------------- campaigns
 
+_UNITS: dict[str, tuple[str, float]] = {
+    "duration": ("s", 1.0),
+    "dt": ("ms", 1e3),
+    "control_period": ("ms", 1e3),
+    "settle_time": ("s", 1.0),
+    "band": ("mm", 1e3),
+    "robot.q_guess": ("rad", 1.0),
+    "robot.reference_posture": ("rad", 1.0),
+    "robot.tool_offset": ("m", 1.0),
+    "model.mass_scale": ("-", 1.0),
+    "model.inertia_scale": ("-", 1.0),
+    "surface.clearance": ("mm", 1e3),
+    "surface.point": ("m", 1.0),
+    "surface.normal": ("-", 1.0),
+    "surface.center": ("m", 1.0),
+    "surface.radius": ("m", 1.0),
+    "surface.axis": ("-", 1.0),
+    "surface.height": ("m", 1.0),
+    "surface.amplitude": ("mm", 1e3),
+    "surface.wavelength_x": ("m", 1.0),
+    "surface.wavelength_y": ("m", 1.0),
+    "path.speed": ("m/s", 1.0),
+    "path.ramp_time": ("s", 1.0),
+    "path.start": ("m", 1.0),
+    "path.origin": ("m", 1.0),
+    "path.direction": ("-", 1.0),
+    "path.along": ("-", 1.0),
+    "path.across": ("-", 1.0),
+    "path.length": ("m", 1.0),
+    "path.width": ("m", 1.0),
+    "path.start_angle": ("rad", 1.0),
+    "path.start_height": ("m", 1.0),
+    "path.pitch": ("m", 1.0),
+    "gains.Kd": ("N m s/rad", 1.0),
+    "gains.alpha": ("1/s", 1.0),
+    "gains.Lambda": ("1/s", 1.0),
+    "gains.Gamma": ("-", 1.0),
+    "gains.lambda_d": ("N", 1.0),
+    "gains.Kp": ("1/s^2", 1.0),
+    "gains.Kv": ("1/s", 1.0),
+    "stabilizer.period": ("ms", 1e3),
+    "stabilizer.delay_periods": ("periods", 1.0),
+    "stabilizer.compensation": ("-", 1.0),
+    "truth.mass_scale": ("-", 1.0),
+    "truth.inertia_scale": ("-", 1.0),
+    "truth.link_scales": ("-", 1.0),
+    "truth.payload_mass": ("kg", 1.0),
+    "truth.payload_com": ("m", 1.0),
+    "truth.push": ("N", 1.0),
+    "truth.push_start": ("s", 1.0),
+    "truth.push_end": ("s", 1.0),
+    "push.magnitude": ("N", 1.0),
+    "push.direction": ("-", 1.0),
+    "push.duration": ("s", 1.0),
+    "hardware.counts_per_revolution": ("counts/rev", 1.0),
+    "hardware.position_noise": ("rad", 1.0),
+    "hardware.velocity_cutoff": ("Hz", 1.0),
+    "hardware.delay_periods": ("periods", 1.0),
+    "hardware.torque_noise": ("N m", 1.0),
+    "hardware.torque_limits": ("N m", 1.0),
+    "hardware.torque_rate_limit": ("N m/s", 1.0),
+    "hardware.actuator_lag": ("ms", 1e3),
+    "hardware.coulomb_friction": ("N m", 1.0),
+    "hardware.viscous_friction": ("N m s/rad", 1.0),
+    "hardware.stribeck_friction": ("N m", 1.0),
+    "hardware.stribeck_velocity": ("rad/s", 1.0),
+    "hardware.friction_scale": ("-", 1.0),
+    "hardware.torque_limit_scale": ("-", 1.0),
+    "hardware.torque_rate_scale": ("-", 1.0),
+    "start.offset": ("rad", 1.0),
+    "start.along": ("m", 1.0),
+    "start.off": ("m", 1.0),
+}
+"""Per scenario key: the unit its axis is drawn in (``-``: a ratio or a direction) and the
+factor from the file's SI value to it."""
+
+_BINS = 6
+"""A parameter drawn from a range is cut into this many equal-width bins."""
+
+_LEVELS = 6
+"""A parameter with at most this many values is drawn at each of them."""
+
+
+def _unit(key: str) -> tuple[str, float]:
+    """The unit of a table column (``truth.payload_com[2]``: its key's) and its factor."""
+    return _UNITS.get(re.sub(r"\[\d+\]$", "", key), ("as in the scenario file", 1.0))
+
+
+def _axis_label(key: str, *, short: bool = False) -> str:
+    """``"truth.payload_mass [kg]"``; ``short``: the key's last part only."""
+    name = key.split(".")[-1] if short else key
+    return f"{name} [{_unit(key)[0]}]"
+
+
+def _tick(value: float) -> str:
+    """A level as a tick: 2^k for large powers of two, 1/k for small ones, else ``%g``."""
+    if value >= 1024 and float(value).is_integer() and int(value) & (int(value) - 1) == 0:
+        return f"$2^{{{int(value).bit_length() - 1}}}$"
+    if 0 < value < 1 and float(1 / value).is_integer():
+        return f"1/{int(1 / value)}"
+    return f"{value:g}"
+
+
+def _rates(success: Any, groups: list[Any]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Success rate [%] of each group of rows (boolean masks), and its 95 % Wilson interval."""
+    from finemotion.studies.runner import wilson_interval
+
+    counts = [(int(success[g].sum()), int(g.sum())) for g in groups]
+    rate = np.array([100.0 * w / n if n else np.nan for w, n in counts])
+    low, high = (100.0 * np.array([wilson_interval(w, n) for w, n in counts], dtype=float)).T
+    return rate, low, high
+
+
+def _draw_rates(
+    ax: Axes,
+    x: FloatArray,
+    spacing: float,
+    series: list[tuple[str, str, tuple[FloatArray, FloatArray, FloatArray]]],
+) -> None:
+    """One line per controller at positions ``x``, side by side within ``spacing``, with its
+    95 % interval as a faint vertical bar."""
+    for k, (name, colour, (rate, low, high)) in enumerate(series):
+        shift = (k - (len(series) - 1) / 2) * 0.5 * spacing / max(len(series), 1)
+        ax.vlines(x + shift, low, high, color=colour, linewidth=0.8, alpha=0.4)
+        ax.plot(
+            x + shift, rate, color=colour, marker="o", markersize=3.5, linewidth=1.2, label=name
+        )
+    ax.set_ylim(-4.0, 104.0)
+    ax.set_yticks([0, 25, 50, 75, 100])
+
+
+def _figure_legend(fig: Figure, ax: Axes, names: list[str]) -> None:
+    """The controllers' legend above the panels, in as many columns as fit the width."""
+    handles, labels = ax.get_legend_handles_labels()
+    width = 0.07 * max(len(n) for n in names) + 0.5  # inches per column at 10 pt
+    ncol = max(1, min(len(names), int(fig.get_figwidth() // width)))
+    fig.legend(handles, labels, loc="outside upper center", ncol=ncol, frameon=False)
+
 
 def plot_success_rates(result: StudyResult, *, ax: Axes | None = None) -> Axes:
-    """Success rate per controller, with its 95 % Wilson interval as an error bar."""
+    """Success rate per controller [%], one bar each, with its 95 % Wilson interval."""
     ax = _axes(ax)
     rates = result.rates()
     names = [r["controller"] for r in rates]
     colours = controller_colours(names)
-    rate = np.array([r["rate"] for r in rates], dtype=float)
+    rate = 100.0 * np.array([r["rate"] for r in rates], dtype=float)
     # Rounding can put the rate a hair outside its interval when it sits at an end.
-    below = np.maximum(rate - np.array([r["wilson_low"] for r in rates], dtype=float), 0.0)
-    above = np.maximum(np.array([r["wilson_high"] for r in rates], dtype=float) - rate, 0.0)
-    ax.bar(names, rate, color=[colours[n] for n in names], yerr=[below, above], capsize=4)
-    ax.set_ylim(0.0, 1.05)
-    ax.set_ylabel("success rate")
+    low = 100.0 * np.array([r["wilson_low"] for r in rates], dtype=float)
+    high = 100.0 * np.array([r["wilson_high"] for r in rates], dtype=float)
+    y = np.arange(len(names))[::-1]
+    ax.barh(
+        y,
+        rate,
+        color=[colours[n] for n in names],
+        xerr=[np.maximum(rate - low, 0.0), np.maximum(high - rate, 0.0)],
+        capsize=3,
+    )
+    for k in range(len(names)):
+        inside = high[k] > 85.0  # no room right of the bar: the number goes inside it
+        ax.text(
+            rate[k] - 1.5 if inside else high[k] + 1.5,
+            y[k],
+            f"{rate[k]:.1f} %",
+            va="center",
+            ha="right" if inside else "left",
+            color="white" if inside else "black",
+        )
+    ax.set_yticks(y, names)
+    ax.set_xlim(0.0, 100.0)
+    ax.set_xlabel("success rate [%]")
     ax.set_title(f"{result.study.name}: {result.study.samples} conditions")
-    ax.tick_params(axis="x", labelrotation=20)
     return ax
 
 
-def plot_outcomes(result: StudyResult, parameters: list[str]) -> Figure:
-    """Band error against each varied parameter, one panel each: where failures live.
+def _outcome_panels(table: Any, parameters: list[str]) -> list[tuple[str, list[str]]]:
+    """The panels of ``plot_outcomes``: (axis key, columns). The entries of one vector
+    key drawn as a choice of a few vectors (each entry fixing the others) share a panel."""
+    panels: list[tuple[str, list[str]]] = []
+    for column in parameters:
+        base = re.sub(r"\[\d+\]$", "", column)
+        joined = False
+        for key, columns in panels:
+            if key == base and table[column].nunique() <= _LEVELS:
+                pairs = table[[columns[0], column]].drop_duplicates()
+                if len(pairs) == table[column].nunique() == table[columns[0]].nunique():
+                    columns.append(column)
+                    joined = True
+                    break
+        if not joined:
+            panels.append((base if table[column].nunique() <= _LEVELS else column, [column]))
+    return [(key if len(columns) > 1 else columns[0], columns) for key, columns in panels]
 
-    Successes are dots, failures crosses, one colour per controller; the verdict's band
-    (the clearance by default) is the dashed line. The band error is drawn on a log axis
-    in mm.
+
+def plot_outcomes(result: StudyResult, parameters: list[str]) -> Figure:
+    """Success rate [%] against each varied parameter, one panel each: where failures live.
+
+    A parameter drawn from at most six values is shown at each value (the entries of a
+    vector drawn as one choice, such as ``robot.q_guess``, share one panel); one drawn from
+    a range is cut into six equal-width bins, shown at their centres. One line per
+    controller, side by side at each position, with its 95 % Wilson interval as a faint
+    vertical bar. The legend is above the panels.
     """
     import matplotlib.pyplot as plt
 
     table = result.table
     names = list(result.study.controllers)
     colours = controller_colours(names)
-    columns = min(3, len(parameters))
-    rows = -(-len(parameters) // columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(4.4 * columns, 3.2 * rows), squeeze=False)
-    half_width = result.study.band
-    for ax, parameter in zip(axes.flat, parameters, strict=False):
-        for name in names:
-            mine = table[table["controller"] == name]
-            band = np.maximum(1e3 * mine["band_error_m"].astype(float).to_numpy(), 1e-6)
-            ok = mine["success"].to_numpy(dtype=bool)
-            x = mine[parameter].astype(float).to_numpy()
-            ax.scatter(x[ok], band[ok], s=6, color=colours[name], label=name)
-            ax.scatter(x[~ok], band[~ok], s=14, marker="x", color=colours[name])
-        ax.axhline(1e3 * half_width, color="k", linestyle="--", linewidth=0.8)
-        ax.set_yscale("log")
-        ax.set_xlabel(parameter)
-        ax.set_ylabel("band error [mm]")
-    for ax in list(axes.flat)[len(parameters) :]:
+    panels = _outcome_panels(table, parameters)
+    columns = min(3, len(panels))
+    rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(
+        rows,
+        columns,
+        figsize=(7.5, 1.0 + 2.2 * rows),
+        sharey=True,
+        squeeze=False,
+        layout="constrained",
+    )
+    success = table["success"].to_numpy(dtype=bool)
+    for ax, (key, chosen) in zip(axes.flat, panels, strict=False):
+        unit, scale = _unit(key)
+        values = table[chosen].astype(float).to_numpy()
+        if len(chosen) > 1 or table[chosen[0]].nunique() <= _LEVELS:
+            levels = np.unique(values, axis=0)
+            at = [np.all(values == level, axis=1) for level in levels]
+            x, spacing = np.arange(len(levels), dtype=float), 1.0
+            if len(chosen) > 1:
+                ticks = [
+                    "(" + ",\n".join(f"{scale * v:g}" for v in level) + ")" for level in levels
+                ]
+            else:
+                ticks = [_tick(scale * level[0]) for level in levels]
+            ax.set_xticks(x, ticks)
+            ax.set_xlim(-0.6, len(levels) - 0.4)
+        else:
+            edges = np.linspace(values.min(), values.max(), _BINS + 1)
+            bins = np.clip(np.searchsorted(edges, values[:, 0], side="right") - 1, 0, _BINS - 1)
+            at = [bins == b for b in range(_BINS)]
+            x = scale * 0.5 * (edges[1:] + edges[:-1])
+            spacing = float(scale * (edges[1] - edges[0]))
+        series = [
+            (
+                name,
+                colours[name],
+                _rates(success, [(table["controller"] == name).to_numpy() & g for g in at]),
+            )
+            for name in names
+        ]
+        _draw_rates(ax, np.asarray(x, dtype=float), spacing, series)
+        ax.set_xlabel(f"{key} [{unit}]")
+        if ax.get_subplotspec().is_first_col():
+            ax.set_ylabel("success rate [%]")
+        else:
+            ax.tick_params(labelleft=False)
+    for ax in list(axes.flat)[len(panels) :]:
         ax.set_visible(False)
-    axes.flat[0].legend(fontsize=7, markerscale=2)
-    fig.tight_layout()
+    _figure_legend(fig, axes.flat[0], names)
     return fig
 
 
-def plot_task_sweeps(result: StudyResult) -> Figure:
-    """Success rate against each level a task sweeps, one panel per task (a campaign with
-    ``[tasks]``), one line per controller, with 95 % Wilson intervals as bands.
+def _distinct_words(names: list[str]) -> list[str]:
+    """The names without the ``_``-separated words they all share (``paper_delay_alone``,
+    ``panda_delay`` -> ``paper alone``, ``panda``); a name left empty is kept whole."""
+    words = [name.split("_") for name in names]
+    shared = set.intersection(*(set(w) for w in words)) if len(names) > 1 else set()
+    return [
+        " ".join(w for w in split if w not in shared) or name
+        for split, name in zip(words, names, strict=True)
+    ]
 
-    The levels are evenly spaced on the x axis and labelled with their values.
+
+def plot_task_sweeps(result: StudyResult) -> Figure:
+    """Success rate [%] against each level a task sweeps (a campaign with ``[tasks]``): one
+    row of panels per swept key, one panel per task that sweeps it (titled by the words of
+    its name that the row's other tasks do not share), one line per controller with its
+    95 % Wilson interval as a faint bar.
+
+    The levels are evenly spaced on the x axis and labelled with their values (large
+    powers of two as ``2^k``, small ones as ``1/k``). The legend is above the panels.
     """
     import matplotlib.pyplot as plt
 
-    from finemotion.studies.report import level, swept_keys
-    from finemotion.studies.runner import wilson_interval
+    from finemotion.studies.report import swept_keys
 
     study = result.study
-    panels = [(task, key) for task in study.tasks for key in swept_keys(task)]
-    if not panels:
+    rows: dict[str, list[Any]] = {}
+    for task in study.tasks:
+        for key in swept_keys(task):
+            rows.setdefault(key, []).append(task)
+    if not rows:
         raise ValueError(f"campaign {study.name!r} has no task that sweeps a choice of numbers")
     table = result.table
     names = list(study.controllers)
     colours = controller_colours(names)
-    columns = min(5, len(panels))
-    rows = -(-len(panels) // columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(3.3 * columns, 2.9 * rows), squeeze=False)
-    for ax, (task, key) in zip(axes.flat, panels, strict=False):
-        mine = table[table["task"] == task.name]
-        levels = sorted(mine[key].dropna().unique().tolist())
-        x = np.arange(len(levels))
-        for name in names:
-            runs = mine[mine["controller"] == name]
-            counts = [
-                (int(runs.loc[runs[key] == v, "success"].sum()), int((runs[key] == v).sum()))
-                for v in levels
+    columns = max(len(tasks) for tasks in rows.values())
+    fig, axes = plt.subplots(
+        len(rows),
+        columns,
+        figsize=(7.5, 1.2 + 2.1 * len(rows)),
+        sharey=True,
+        squeeze=False,
+        layout="constrained",
+    )
+    for row, (key, tasks) in zip(axes, rows.items(), strict=True):
+        titles = _distinct_words([task.name for task in tasks])
+        for ax, task, title in zip(row, tasks, titles, strict=False):
+            mine = table[table["task"] == task.name]
+            levels = sorted(mine[key].dropna().unique().tolist())
+            success = mine["success"].to_numpy(dtype=bool)
+            series = [
+                (
+                    name,
+                    colours[name],
+                    _rates(
+                        success,
+                        [
+                            (mine["controller"] == name).to_numpy() & (mine[key] == v).to_numpy()
+                            for v in levels
+                        ],
+                    ),
+                )
+                for name in names
             ]
-            rate = np.array([w / n if n else np.nan for w, n in counts])
-            low, high = np.array([wilson_interval(w, n) for w, n in counts]).T
-            ax.plot(x, rate, marker="o", markersize=3, color=colours[name], label=name)
-            ax.fill_between(x, low, high, color=colours[name], alpha=0.12, linewidth=0)
-        ax.set_xticks(x, [level(v) for v in levels], fontsize=7)
-        ax.set_ylim(-0.03, 1.03)
-        ax.set_title(task.name, fontsize=9)
-        ax.set_xlabel(key.split(".")[-1], fontsize=8)
-        ax.set_ylabel("success rate", fontsize=8)
-    for ax in list(axes.flat)[len(panels) :]:
-        ax.set_visible(False)
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    ncol = min(4, len(names))
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
-    legend_rows = -(-len(names) // ncol)
-    height = 2.9 * rows  # inches; a legend row takes about 0.3 in
-    fig.tight_layout(rect=(0, min(0.4, (0.3 * legend_rows + 0.2) / height), 1, 1))
+            x = np.arange(len(levels), dtype=float)
+            _draw_rates(ax, x, 1.0, series)
+            ax.set_xticks(x, [_tick(_unit(key)[1] * v) for v in levels])
+            ax.set_xlim(-0.6, len(levels) - 0.4)
+            ax.set_title(title, fontsize=10)
+            label = _axis_label(key, short=True)
+            ax.set_xlabel(label if len(label) <= 22 else label.replace(" [", "\n["))
+            if ax.get_subplotspec().is_first_col():
+                ax.set_ylabel("success rate [%]")
+            else:
+                ax.tick_params(labelleft=False)
+        for ax in row[len(tasks) :]:
+            ax.set_visible(False)
+    _figure_legend(fig, axes.flat[0], names)
     return fig
 
 
 def plot_band_error_histogram(result: StudyResult, *, ax: Axes | None = None) -> Axes:
-    """Histograms of the band error (log-spaced bins, mm), one per controller."""
+    """Histograms of the band error after settling [mm] (log-spaced bins), one per
+    controller, with the verdict's band dashed."""
     ax = _axes(ax)
     table = result.table
     names = list(result.study.controllers)
@@ -346,9 +669,11 @@ def plot_band_error_histogram(result: StudyResult, *, ax: Axes | None = None) ->
         band = 1e3 * table.loc[table["controller"] == name, "band_error_m"].astype(float)
         band = band[np.isfinite(band) & (band > 0)]
         ax.hist(band, bins=bins, histtype="step", color=colours[name], label=name)
-    ax.axvline(1e3 * result.study.band, color="k", linestyle="--", linewidth=0.8, label="band")
+    ax.axvline(
+        1e3 * result.study.band, color="k", linestyle="--", linewidth=0.8, label="band half-width"
+    )
     ax.set_xscale("log")
     ax.set_xlabel("band error after settling [mm]")
-    ax.set_ylabel("runs")
-    ax.legend(fontsize=7)
+    ax.set_ylabel("runs per bin [-]")
+    _legend(ax)
     return ax

@@ -1,5 +1,5 @@
 """The result of a simulation: time-first arrays, a status, metrics as methods, and the one
-verdict every report uses (:meth:`SimulationResult.outcome`)."""
+verdict every report uses ([`SimulationResult.outcome`][finemotion.SimulationResult.outcome])."""
 
 from __future__ import annotations
 
@@ -43,13 +43,14 @@ def finite_or_none(value: float | None) -> float | None:
 
 @dataclass(frozen=True, kw_only=True)
 class Outcome:
-    """The verdict on one run: did it do the fine-motion task? (:meth:`SimulationResult.outcome`)
+    """The verdict on one run: did it do the fine-motion task?
+    ([`SimulationResult.outcome`][finemotion.SimulationResult.outcome])
 
     Attributes:
         success: the run completed, the tool never touched the object, and ``|phi|``
             stayed within ``band`` from ``settle_time`` on. Anything not measured fails.
         reason: why not, in words (``""`` on success).
-        status: the run's status (:data:`STATUSES`).
+        status: the run's status ([`STATUSES`][finemotion.STATUSES]).
         completed: ``status == "completed"``.
         contact: whether the tool point reached the object; ``None`` when no surface was
             measured.
@@ -98,7 +99,8 @@ class SimulationResult:
             (m = 0 for the baselines).
         plant_multiplier: (T, m) the ideal plant's multiplier (m = 0 for a free plant).
         contact_force: (T, 3) the force the real object exerts on the tool, world frame
-            [N] (a plant with an obstacle, e.g. :class:`MujocoPlant`; zero otherwise).
+            [N] (a plant with an obstacle, e.g. [`MujocoPlant`][finemotion.MujocoPlant]; zero
+            otherwise).
         theta_hat: (T, p) the parameter estimate (p = 0 for computed torque).
         controller_state: (T, nz) the controller's whole state ``z`` (``theta_hat``
             followed by any stabilizer state), enough to replay any step.
@@ -110,12 +112,13 @@ class SimulationResult:
             controllers other than the fine-motion controller).
         condition_number: (T,) ``|J_phi| |J2^{-1}|`` (nan for the baselines).
         delta: the clearance of the growth surface [m] (NaN when no surface was measured).
-        status: one of :data:`STATUSES`; ``message`` says more.
+        status: one of [`STATUSES`][finemotion.STATUSES]; ``message`` says more.
         config: a plain description of the run (plant, controller, times).
         robot_source: what the true arm was built from (its URDF text, locked joints,
-            tool, payloads), enough for :func:`finemotion.viz.animate` to draw it;
+            tool, payloads), enough for [`finemotion.viz.animate`][finemotion.viz.animate] to draw
+            it;
             ``None`` for results saved before it was kept.
-        q_measured, v_measured, tau_applied: with a :class:`~finemotion.Hardware`, (T, nq),
+        q_measured, v_measured, tau_applied: with a [`Hardware`][finemotion.Hardware], (T, nq),
             (T, nv), (T, nv): what the controller saw (before the delay) and the torque the
             arm received; empty without one.
         hardware_events: with a ``Hardware``, the control instants at which saturation
@@ -169,7 +172,7 @@ class SimulationResult:
     @property
     def completed(self) -> bool:
         """Whether the run reached its duration (which says nothing of contact: see
-        :meth:`outcome`)."""
+        [`outcome`][finemotion.SimulationResult.outcome])."""
         return self.status == "completed"
 
     def __repr__(self) -> str:
@@ -312,6 +315,13 @@ class SimulationResult:
 
         Raises:
             ConfigError: a negative or non-finite settle time, a non-positive band.
+
+        Examples:
+            >>> import finemotion as fm
+            >>> study = fm.studies.load_study("paper_mirror")
+            >>> result = fm.studies.run_one(study, "fine_motion")
+            >>> print(result.outcome(settle_time=0.5))
+            success: completed, no contact, band error 0.00426 mm
         """
         if not (isinstance(settle_time, (int, float)) and math.isfinite(settle_time)):
             raise ConfigError(
@@ -368,7 +378,8 @@ class SimulationResult:
         )
 
     def summary(self, *, settle_time: float = 0.0, band: float | None = None) -> dict[str, Any]:
-        """The outcome (:meth:`outcome`) and the metrics as plain JSON values: ``None``
+        """The outcome ([`outcome`][finemotion.SimulationResult.outcome]) and the metrics as plain
+        JSON values: ``None``
         (``null``) for what was not measured, never NaN."""
         outcome = self.outcome(settle_time=settle_time, band=band)
         measured = self.measured
@@ -417,7 +428,7 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by [`save`][finemotion.SimulationResult.save]."""
         with np.load(Path(path), allow_pickle=False) as archive:
             meta = json.loads(str(archive["_meta"]))
             arrays = {name: archive[name] for name in archive.files if name != "_meta"}

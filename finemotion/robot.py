@@ -1,6 +1,6 @@
 """The arm: a Pinocchio model that finemotion owns, plus the tool point.
 
-A :class:`Robot` is immutable from the outside: every change of parameters
+A [`Robot`][finemotion.Robot] is immutable from the outside: every change of parameters
 (``with_parameters``, ``perturbed``, ``with_payload``, ``with_damping``) returns a new
 ``Robot`` with its own ``pin.Model`` and ``pin.Data``, so that the true arm of a plant
 and the belief of a controller never share state.
@@ -75,12 +75,22 @@ class Payload:
 class Robot:
     """A fixed-base arm on Pinocchio with a tool point.
 
-    Build one with :meth:`from_urdf`, :meth:`from_example` or :func:`paper_arm`.
+    Build one with [`from_urdf`][finemotion.Robot.from_urdf],
+    [`from_example`][finemotion.Robot.from_example] or [`paper_arm`][finemotion.paper_arm].
 
     The tool point ``x = p(q)`` is the world position of ``tool_frame`` plus
     ``tool_offset`` expressed in that frame. Dynamics follow
     ``M(q) qdd + C(q, v) v + B0 v + g(q) = tau``, with ``C`` the Christoffel-consistent
     Coriolis matrix and ``B0 = diag(model.damping)`` the viscous joint damping.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> ur5 = fm.Robot.from_example("ur5")
+        >>> ur5.nv, ur5.tool_frame, round(ur5.total_mass, 2)
+        (6, 'tool0', 16.99)
+        >>> belief = ur5.perturbed(mass_scale=0.9, inertia_scale=0.9)   # a -10 % model
+        >>> round(belief.total_mass, 2)
+        15.29
     """
 
     def __init__(
@@ -166,13 +176,15 @@ class Robot:
     ) -> Robot:
         """Load an arm from a URDF file, checking that it is physical.
 
-        The checks (the same for :meth:`from_example`): every moving body, fixed links
+        The checks (the same for [`from_example`][finemotion.Robot.from_example]): every moving
+        body, fixed links
         merged into it, has a finite mass > 0 and a rotational inertia that is positive
         definite and obeys the triangle inequality (``Ixx + Iyy >= Izz`` and the like, to
         a relative 1e-6); each link's ``<inertial>`` holds numbers (urdfdom reads
         ``"abc"`` or ``"nan"`` as 0); joint axes are non-zero; damping and friction are
         >= 0; the mass matrix is positive definite at the reference posture. Joints with
-        Coulomb friction raise an :class:`~finemotion.UnmodelledFrictionWarning`: no
+        Coulomb friction raise an
+        [`UnmodelledFrictionWarning`][finemotion.UnmodelledFrictionWarning]: no
         plant of finemotion applies it.
 
         ``<mimic>`` joints are not modelled as couplings: each must be in
@@ -184,7 +196,8 @@ class Robot:
             path: the URDF file.
             tool_frame: the frame (link or joint name) that carries the tool; a name that
                 is both a link's and a joint's means the link. Default: the end of the
-                actuated chain (see :attr:`tool_frame_reason`): a tool-like frame
+                actuated chain (see [`tool_frame_reason`][finemotion.Robot.tool_frame_reason]): a
+                tool-like frame
                 (``tool0``, ``tcp``, ``flange``, ``ee``, ...) fixed to the last actuated
                 joint of the longest serial chain, else the last link fixed to it.
             tool_offset: tool centre point in ``tool_frame``, shape (3,) [m].
@@ -195,7 +208,8 @@ class Robot:
                 into their parent body.
             reference_configuration: the default posture of the loaded joints, either
                 shape (nq,) or one angle per joint, shape (nv,)
-                (:meth:`as_configuration`), within the joint limits. Default: mid-range
+                ([`as_configuration`][finemotion.Robot.as_configuration]), within the joint
+                limits. Default: mid-range
                 of the finite joint limits, 0 for continuous joints.
 
         Raises:
@@ -207,6 +221,12 @@ class Robot:
             FrameNotFoundError: ``tool_frame`` is not a frame of the model.
             ConfigError: unknown locked joints, a reference posture of the wrong shape or
                 outside the limits.
+
+        Examples:
+            >>> import finemotion as fm
+            >>> arm = fm.Robot.from_urdf(fm.urdf_file("planar_2dof.urdf"), "tool")
+            >>> arm.joint_names
+            ('joint1', 'joint2')
         """
         path = Path(path).expanduser()
         loaded = build_urdf_model(path, locked_joints=locked_joints)
@@ -232,12 +252,14 @@ class Robot:
     ) -> Robot:
         """Load an arm of example-robot-data by name (``'ur5'``, ``'panda'``, ...).
 
-        The model goes through the checks of :meth:`from_urdf`. Grippers are locked at
-        the reference posture (:data:`LOCKED_EXAMPLE_JOINTS`: the Panda's two fingers,
+        The model goes through the checks of [`from_urdf`][finemotion.Robot.from_urdf]. Grippers
+        are locked at
+        the reference posture (`LOCKED_EXAMPLE_JOINTS`: the Panda's two fingers,
         the z1's ``jointGripper``, the Bravo 7's jaws, the SO-100's ``gripper``), which
         leaves the arm's joints. The default tool frame is ``tool0`` on the UR arms,
         ``panda_hand_tcp`` on the Panda, and the end of the actuated chain otherwise (see
-        :meth:`from_urdf`). The reference posture is the SRDF's when it lies within the
+        [`from_urdf`][finemotion.Robot.from_urdf]). The reference posture is the SRDF's when it
+        lies within the
         joint limits, else mid-range (a logged note says so). Rotor parameters of the
         SRDF are not loaded (armature stays zero).
 
@@ -256,7 +278,14 @@ class Robot:
         Raises:
             UnknownRobotError: ``name`` is not an example-robot-data robot (names listed).
             FloatingBaseError: the robot is a legged or mobile robot with a free-flyer.
-            NonPhysicalModelError, MimicJointError, ConfigError: as :meth:`from_urdf`.
+            NonPhysicalModelError, MimicJointError, ConfigError: as
+                [`from_urdf`][finemotion.Robot.from_urdf].
+
+        Examples:
+            >>> import finemotion as fm
+            >>> panda = fm.Robot.from_example("panda")   # the fingers locked
+            >>> panda.nv, panda.tool_frame
+            (7, 'panda_hand_tcp')
         """
         files = example_urdf(name)
         if locked_joints is None:
@@ -382,7 +411,8 @@ class Robot:
 
     @property
     def tool_frame_reason(self) -> str:
-        """Why :attr:`tool_frame` is the tool frame: ``'given'``, or which default rule
+        """Why [`tool_frame`][finemotion.Robot.tool_frame] is the tool frame: ``'given'``, or
+        which default rule
         chose it."""
         return self._tool_frame_reason
 
@@ -408,7 +438,8 @@ class Robot:
 
     @property
     def payloads(self) -> tuple[Payload, ...]:
-        """Bodies attached with :meth:`with_payload`, already part of the dynamics."""
+        """Bodies attached with [`with_payload`][finemotion.Robot.with_payload], already part of
+        the dynamics."""
         return self._payloads
 
     @property
@@ -482,7 +513,7 @@ class Robot:
     # ------------------------------------------------------------------ kinematics
 
     def tool_kinematics(self) -> ToolKinematics:
-        """A new :class:`~finemotion.kinematics.ToolKinematics` of the tool point, with its
+        """A new [`ToolKinematics`][finemotion.ToolKinematics] of the tool point, with its
         own copy of the model and its own data (one per owner; nothing is shared)."""
         return ToolKinematics(self._model, self._tool_id)
 
@@ -517,7 +548,8 @@ class Robot:
         """Time derivative of the tool Jacobian, ``Jdot_p(q, v)``, shape (3, nv) [m/s per rad].
 
         The linear part of ``pin.getFrameJacobianTimeVariation`` in LOCAL_WORLD_ALIGNED:
-        ``d/dt J_p(q(t)) = Jdot_p`` and ``Jdot_p v`` = :meth:`tool_drift_acceleration`.
+        ``d/dt J_p(q(t)) = Jdot_p`` and ``Jdot_p v`` =
+        [`tool_drift_acceleration`][finemotion.Robot.tool_drift_acceleration].
         """
         return np.array(self._kinematics.second_order(self._q(q), self._v(v))[2])
 
@@ -532,7 +564,7 @@ class Robot:
         """Christoffel-consistent Coriolis matrix ``C(q, v)``, shape (nv, nv).
 
         ``Mdot - 2 C`` is skew-symmetric. It does not include the damping ``B0``,
-        which is :attr:`damping`.
+        which is [`damping`][finemotion.Robot.damping].
         """
         q, v = self._q(q), self._v(v)
         return np.array(pin.computeCoriolisMatrix(self._model, self._data, q, v))
@@ -572,7 +604,8 @@ class Robot:
         """A new Robot whose inertias and damping are ``theta``.
 
         Each body's mass must be positive (its centre of mass is ``m c / m``) and the
-        damping non-negative: the rules :meth:`from_urdf` checks at load, less those on
+        damping non-negative: the rules [`from_urdf`][finemotion.Robot.from_urdf] checks at load,
+        less those on
         the rotational inertia, which an estimate ``theta_hat`` of plain gradient
         adaptation may break on the way (the arm still computes).
 
@@ -755,7 +788,8 @@ class Robot:
     # ------------------------------------------------------------------ regressors
 
     def regressor(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
-        """``Y(q, v, a)``, shape (nv, p), with ``Y theta`` = :meth:`inverse_dynamics` (eq. 15)."""
+        """``Y(q, v, a)``, shape (nv, p), with ``Y theta`` =
+        [`inverse_dynamics`][finemotion.Robot.inverse_dynamics] (eq. 15)."""
         model = self._model
         q = check.shaped(q, model.nq, "q")
         v, a = check.shaped(v, model.nv, "v"), check.shaped(a, model.nv, "a")
@@ -768,7 +802,20 @@ class Robot:
     ) -> FloatArray:
         """Exact ``Y_r(q, v, v_r, a_r)``, shape (nv, p) (eq. 16).
 
+        Theory: [the exact Slotine–Li regressor by polarization][the-exact-slotine-li-regressor].
+
         ``Y_r theta = M a_r + C(q, v) v_r + g + B0 v_r``.
+
+        Examples:
+            >>> import numpy as np
+            >>> import finemotion as fm
+            >>> arm = fm.paper_arm()
+            >>> q, v = np.array([0.3, 1.2]), np.array([0.1, -0.2])
+            >>> v_r, a_r = np.array([0.2, 0.0]), np.array([1.0, -1.0])
+            >>> Y_r = arm.slotine_li_regressor(q, v, v_r, a_r)
+            >>> tau = arm.mass_matrix(q) @ a_r + arm.coriolis_matrix(q, v) @ v_r + arm.gravity(q)
+            >>> bool(np.allclose(Y_r @ arm.parameters, tau))
+            True
         """
         model = self._model
         nv = model.nv
@@ -825,7 +872,7 @@ class Robot:
         The file is the source URDF edited through yourdfpy: each moving body's
         inertia (fixed child links merged into it) goes to the joint's child link,
         payloads become fixed links, locked joints become fixed joints. Reloading it
-        with :meth:`from_urdf` gives the same ``M``, ``C`` and ``g``.
+        with [`from_urdf`][finemotion.Robot.from_urdf] gives the same ``M``, ``C`` and ``g``.
 
         Returns:
             The path written.
@@ -853,7 +900,8 @@ class Robot:
     def angles(self, q: ArrayLike) -> FloatArray:
         """One angle (or displacement) per joint, shape (nv,), of a configuration (nq,).
 
-        The inverse of :meth:`configuration_from_angles`: a continuous joint's
+        The inverse of [`configuration_from_angles`][finemotion.Robot.configuration_from_angles]:
+        a continuous joint's
         ``(cos, sin)`` becomes ``atan2(sin, cos)`` in ``(-pi, pi]`` [rad].
         """
         q = self._q(q)
@@ -866,7 +914,9 @@ class Robot:
 
         Accepts a configuration, shape (nq,), whose continuous-joint ``(cos, sin)`` pairs
         are within 1e-3 of unit norm (they are normalized), or one angle per joint,
-        shape (nv,) [rad or m] (:meth:`configuration_from_angles`). When ``nq == nv``
+        shape (nv,) [rad or m]
+        ([`configuration_from_angles`][finemotion.Robot.configuration_from_angles]). When ``nq ==
+        nv``
         the two are the same.
 
         Args:
@@ -874,7 +924,7 @@ class Robot:
             name: the argument's name, for error messages.
 
         Raises:
-            ConfigError: (an :class:`~finemotion.InvalidArrayError`) another shape, a
+            ConfigError: (an [`InvalidArrayError`][finemotion.InvalidArrayError]) another shape, a
                 non-finite entry, or a ``(cos, sin)`` pair farther than 1e-3 from the
                 unit circle; the message names ``name`` and both accepted shapes.
         """
@@ -945,7 +995,8 @@ def _noisy(inertia: pin.Inertia, noise: float, rng: np.random.Generator) -> pin.
 def urdf_file(name: str) -> Path:
     """A URDF file that ships with finemotion, by file name.
 
-    ``'planar_2dof.urdf'`` is the paper's arm (:func:`paper_arm`); ``'awkward_arm.urdf'`` a
+    ``'planar_2dof.urdf'`` is the paper's arm ([`paper_arm`][finemotion.paper_arm]);
+    ``'awkward_arm.urdf'`` a
     6-DOF arm with the features real description packages have (fixed joints between
     links, a non-unit and a tilted joint axis, a continuous joint, a visual mesh that does
     not exist, and a gripper whose second finger mimics the first).
@@ -976,6 +1027,12 @@ def paper_arm(*, damping: ArrayLike | float = 0.0) -> Robot:
     Args:
         damping: viscous joint damping ``B0`` [N m s/rad], scalar or shape (2,);
             none by default.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> arm = fm.paper_arm()
+        >>> arm.joint_names, arm.tool_frame, arm.num_parameters
+        (('joint1', 'joint2'), 'tool', 22)
     """
     with resources.as_file(resources.files("finemotion") / "urdf" / "planar_2dof.urdf") as path:
         robot = Robot.from_urdf(path, "tool")

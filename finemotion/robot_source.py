@@ -1,9 +1,11 @@
 """What a run's arm was built from, kept in its result so the run can be drawn on its own.
 
-A :class:`RobotSource` holds the URDF itself (its text, so that a saved result does not
+A [`RobotSource`][finemotion.RobotSource] holds the URDF itself (its text, so that a saved result
+does not
 depend on the file still being where it was), where it came from (to resolve the mesh
 paths it names), the joints locked in the model, the tool, and the payloads merged into
-the dynamics. :func:`finemotion.viz.animate` rebuilds the arm's visual model from it.
+the dynamics. [`finemotion.viz.animate`][finemotion.viz.animate] rebuilds the arm's visual model
+from it.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ __all__ = ["RobotSource"]
 
 @dataclass(frozen=True, kw_only=True)
 class RobotSource:
-    """The description of an arm that a :class:`~finemotion.SimulationResult` carries.
+    """The description of an arm that a [`SimulationResult`][finemotion.SimulationResult] carries.
 
     Attributes:
         name: the robot's name (example-robot-data name or the URDF's robot name).
@@ -80,7 +82,8 @@ class RobotSource:
         )
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain JSON values (what :meth:`SimulationResult.save` writes)."""
+        """Plain JSON values (what [`SimulationResult.save`][finemotion.SimulationResult.save]
+        writes)."""
         return {
             "name": self.name,
             "urdf_path": self.urdf_path,
@@ -94,7 +97,7 @@ class RobotSource:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> RobotSource:
-        """The inverse of :meth:`as_dict`.
+        """The inverse of [`as_dict`][finemotion.RobotSource.as_dict].
 
         Raises:
             ConfigError: a key is missing or a value has the wrong type.

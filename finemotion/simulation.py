@@ -7,15 +7,16 @@ The loop owns time and state ``(q, v, z)``, where ``z`` is the controller's stat
   is integrated with the plant;
 - **sampled control** (``control_period``): the controller runs at the sampling
   instants, its torque is held (zero-order hold) while the plant advances over
-  ``control_period / dt`` steps (:meth:`Plant.advance <finemotion.Plant.advance>`), and
+  ``control_period / dt`` steps ([`Plant.advance`][finemotion.Plant.advance]), and
   ``z`` advances by one Euler step per period, as a digital controller's would.
 
-Integrators: ``"rk4"`` (fixed step ``dt``, :func:`~finemotion.integration.rk4_step`), or
+Integrators: ``"rk4"`` (fixed step ``dt``, [`rk4_step`][finemotion.integration.rk4_step]), or
 scipy's adaptive ``"rk45"`` and ``"dop853"`` (``rtol``/``atol``), stepped by hand so that
 a run that fails keeps what it computed.
 
 Every run is measured against a growth surface: ``task``, by default the controller's
-constraint or the one its trajectory was planned on (:func:`~finemotion.plan_on_surface`).
+constraint or the one its trajectory was planned on
+([`plan_on_surface`][finemotion.plan_on_surface]).
 A run with no surface at all (``task=None``, e.g. an excitation run) measures no clearance:
 its contact and band metrics are not measured and its outcome is never a success.
 """
@@ -54,11 +55,11 @@ from finemotion.robot_source import RobotSource
 __all__ = ["INTEGRATORS", "MAX_STEPS", "simulate"]
 
 INTEGRATORS = ("rk4", "rk45", "dop853")
-"""The integrators :func:`simulate` accepts."""
+"""The integrators [`simulate`][finemotion.simulate] accepts."""
 
 MAX_STEPS = 2_000_000
 """The most steps (``duration / dt``) a simulation takes: beyond, a
-:class:`~finemotion.ConfigError` is raised before anything is allocated. The log keeps
+[`ConfigError`][finemotion.ConfigError] is raised before anything is allocated. The log keeps
 every sample (about 2.5 kB a step for a 7-DOF arm with its 77 parameters), so this bound
 keeps a run within a few GB."""
 
@@ -86,16 +87,18 @@ def simulate(
     """Run ``controller`` against ``plant`` from ``(q0, v0)`` for ``duration`` seconds.
 
     Args:
-        plant: the true arm (:class:`FreePlant`, :class:`ConstrainedPlant`, ...).
+        plant: the true arm ([`FreePlant`][finemotion.FreePlant],
+            [`ConstrainedPlant`][finemotion.ConstrainedPlant], ...).
         controller: the control law (its model is its belief, never the plant's robot).
         duration: the run's length [s].
         dt: the integration step, and the logging period [s].
         q0: initial joint positions, shape (nq,), or one angle per joint, shape (nv,)
-            (:meth:`Robot.as_configuration`; they differ on arms with continuous joints).
+            ([`Robot.as_configuration`][finemotion.Robot.as_configuration]; they differ on arms
+            with continuous joints).
         v0: initial joint velocities, shape (nv,); default zero.
         control_period: ``None`` for continuous control; else the sampling period of a
             zero-order-hold controller, a multiple of ``dt`` [s].
-        integrator: one of :data:`INTEGRATORS`.
+        integrator: one of [`INTEGRATORS`][finemotion.INTEGRATORS].
         progress: show a tqdm progress bar.
         task: the growth surface to measure ``phi`` and the clearance against.
             ``"auto"`` (the default): the controller's constraint, else the one its
@@ -105,19 +108,37 @@ def simulate(
         rtol: relative tolerance of the adaptive integrators.
         atol: absolute tolerance of the adaptive integrators.
         hardware: sensing, actuation and friction between the controller and the arm
-            (:class:`~finemotion.Hardware`); sampled control with RK4 only. ``None`` (or a
+            ([`Hardware`][finemotion.Hardware]); sampled control with RK4 only. ``None`` (or a
             ``Hardware()`` with every effect off): the controller sees the true state and
             its torque is applied exactly.
 
     Returns:
-        A :class:`SimulationResult`. A run that diverges, meets a singular decomposition
+        A [`SimulationResult`][finemotion.SimulationResult]. A run that diverges, meets a singular
+        decomposition
         or an indefinite model ends with that status and keeps every sample computed
         before.
 
     Raises:
         ConfigError: bad arguments (sizes, a control period that is not a multiple of
-            ``dt``, more than :data:`MAX_STEPS` steps, an unknown integrator, a plant and
+            ``dt``, more than [`MAX_STEPS`][finemotion.MAX_STEPS] steps, an unknown integrator, a
+            plant and
             a controller for different arms, no surface to measure against).
+
+    Examples:
+        >>> import finemotion as fm
+        >>> arm = fm.paper_arm()
+        >>> mirror = fm.PlaneSurface(point=[1.2, 0, 0], normal=[-1, 0, 0])
+        >>> task = fm.Constraint(arm, mirror, clearance=0.001)
+        >>> path = fm.slide_on_plane(mirror, 0.001, [1.199, 0, -0.2], [0, 0, 1], speed=0.16,
+        ...                          ramp_time=0.5)
+        >>> desired = fm.plan_on_surface(task, path, duration=1.0, q_guess=[-0.88, 1.67])
+        >>> belief = arm.perturbed(mass_scale=0.9, inertia_scale=0.9)
+        >>> controller = fm.FineMotionController(belief, task, desired, control_period=1e-3)
+        >>> q0 = task.project(desired.evaluate(0.0).q + [-0.05, 0.0])
+        >>> result = fm.simulate(fm.FreePlant(arm), controller, duration=1.0, dt=5e-4, q0=q0,
+        ...                      control_period=1e-3)
+        >>> result.status, round(1e3 * result.max_abs_phi(), 4)    # max |phi| [mm]
+        ('completed', 0.0023)
     """
     if not isinstance(plant, Plant):
         raise ConfigError(f"plant must be a finemotion Plant, got {plant!r}", name="plant")
@@ -315,7 +336,7 @@ def plant_rate(plant: Plant, controller: Controller) -> float:
 
 
 def _measured_task(task: Constraint | str | None, controller: Controller) -> Constraint | None:
-    """The surface a run is measured against (see :func:`simulate`'s ``task``)."""
+    """The surface a run is measured against (see [`simulate`][finemotion.simulate]'s ``task``)."""
     if isinstance(task, Constraint) or task is None:
         return task
     if task != AUTO:

@@ -4,23 +4,27 @@ No server and no socket: the scene is built in-process by giving ``meshcat.Visua
 window of ours that records the commands, and the HTML carries meshcat's bundled three.js
 viewer and the commands themselves, so opening it loads nothing from any network.
 
-Each result carries what its arm was built from (:class:`~finemotion.RobotSource`: the
-URDF's text, locked joints, tool), so :func:`animate` draws any arm without being given
+Each result carries what its arm was built from ([`RobotSource`][finemotion.RobotSource]: the
+URDF's text, locked joints, tool), so [`animate`][finemotion.viz.animate] draws any arm without
+being given
 it. Mesh files are stored once per file, gzip-compressed: a command that would carry a
 mesh (or any payload over a few kB) carries a reference into a table of assets instead,
 which the page inflates (``DecompressionStream``) before it replays the commands. Ghosted
 runs are the same commands under another path, so three runs of an arm cost one arm's
 meshes; the page tints the ghosts itself. A URDF whose meshes are missing is drawn with
 its collision geometry, or else with cylinders between the joint origins
-(:class:`~finemotion.MissingMeshWarning`).
+([`MissingMeshWarning`][finemotion.MissingMeshWarning]).
 
-:func:`render_frames` and :func:`render_video` turn such a file into PNG frames and an
+[`render_frames`][finemotion.viz.render_frames] and [`render_video`][finemotion.viz.render_video]
+turn such a file into PNG frames and an
 MP4 through headless Chromium (Debian's ``chromium``, driven by Playwright).
 """
 
 from __future__ import annotations
 
+import asyncio
 import base64
+import concurrent.futures
 import gzip
 import hashlib
 import html as _html
@@ -30,6 +34,7 @@ import math
 import os
 import re
 import shutil
+import uuid
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -67,6 +72,7 @@ __all__ = [
     "animate",
     "find_chromium",
     "inline",
+    "poster",
     "render_frames",
     "render_video",
 ]
@@ -102,18 +108,23 @@ once in the page's asset table; the command holds a reference to it."""
 
 _ASSET_KEY = "__finemotion_asset__"
 
+_UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
+
 
 class _RecordingWindow:
     """A meshcat window that records the scene commands instead of sending them anywhere.
 
     Large payloads are taken out of the commands into ``assets`` (one entry per distinct
-    content, gzip-compressed) and replaced by ``{"__finemotion_asset__": index}``.
+    content, gzip-compressed) and replaced by ``{"__finemotion_asset__": index}``. The
+    time-based UUIDs meshcat gives geometries and materials are renumbered in order of
+    appearance, so the same scene always makes the same file.
     """
 
     def __init__(self) -> None:
         self.commands: list[bytes] = []
         self.assets: list[tuple[str | int, bytes]] = []
         self._index: dict[tuple[str | int, bytes], int] = {}
+        self._uuids: dict[str, str] = {}
 
     def send(self, command: Any) -> None:
         import umsgpack
@@ -127,6 +138,10 @@ class _RecordingWindow:
             return {k: self._share(v) for k, v in value.items()}
         if isinstance(value, list | tuple):
             return [self._share(v) for v in value]
+        if isinstance(value, str) and _UUID.fullmatch(value):
+            if value not in self._uuids:
+                self._uuids[value] = str(uuid.UUID(int=len(self._uuids) + 1))
+            return self._uuids[value]
         if isinstance(value, str) and len(value) >= _ASSET_MIN_BYTES:
             return self._asset("text", value.encode("utf-8"))
         if isinstance(value, bytes) and len(value) >= _ASSET_MIN_BYTES:
@@ -218,7 +233,8 @@ def _geometry(source: RobotSource) -> tuple[pin.Model, pin.GeometryModel]:
 
     Falls back on the collision geometry when visual meshes are missing, and on
     primitives between the joint origins when collision meshes are missing too (or the
-    URDF has no geometry at all); a missing mesh is said by one :class:`MissingMeshWarning`.
+    URDF has no geometry at all); a missing mesh is said by one
+    [`MissingMeshWarning`][finemotion.MissingMeshWarning].
     """
     xml, unresolved = _urdf_with_resolved_meshes(source)
     full = pin.buildModelFromXML(xml)
@@ -402,12 +418,15 @@ def animate(
     be compared in place. The object's surface and the growth surface are drawn (plane
     patch, sphere, cylinder; other surfaces as a cloud of their points); each run's
     desired path and executed tool path are traced; a red ball marks each first contact.
+    The camera looks at the first run's tool path from the free-space side of the surface
+    (along its normal there, turned aside from the path and raised a little, on the side
+    where the arm hides the tool least), far enough back to show the arm.
 
-    Each run's arm is drawn from the result's own :attr:`~SimulationResult.robot_source`
+    Each run's arm is drawn from the result's own `robot_source`
     (the URDF it was loaded from, its locked joints and tool); a mesh file stored once
     serves every run that shows it. Mesh files that cannot be found are replaced by the
     collision geometry, or by cylinders between the joint origins, with one
-    :class:`~finemotion.MissingMeshWarning`.
+    [`MissingMeshWarning`][finemotion.MissingMeshWarning].
 
     Args:
         results: one result, or ``{label: result}``.
@@ -431,6 +450,16 @@ def animate(
 
     Warns:
         MissingMeshWarning: meshes the URDF names were not found (drawn with a fallback).
+
+    Examples:
+        >>> import tempfile, pathlib
+        >>> import finemotion as fm
+        >>> from finemotion import viz
+        >>> result = fm.studies.run_one(fm.studies.load_study("paper_mirror"), "fine_motion")
+        >>> with tempfile.TemporaryDirectory() as folder:
+        ...     html = viz.animate(result, path=pathlib.Path(folder) / "mirror.html")
+        ...     print(html.name, html.stat().st_size > 100_000)
+        mirror.html True
     """
     meshcat = _meshcat()
     mg, tf = meshcat.geometry, meshcat.transformations
@@ -516,11 +545,15 @@ def animate(
         viz.viewer = vis
         viz.display(r.q[0])
     vis.set_animation(animation, play=True, repetitions=1)
-    # Camera: across the workspace, looking at the tool path (meshcat's camera is Y-up).
-    distance = 1.3 * max(extent, float(np.linalg.norm(around)) + 0.6)
-    vis["/Cameras/default"].set_transform(tf.translation_matrix(around * [1.0, 1.0, 0.5]))
+    # Camera: from the free-space side, looking at the tool's path. three.js is Y-up: its
+    # (x, y, z) is our (x, z, -y), and so are the camera's position and its orbit controls'
+    # target (which the page sets) while /Cameras/default stays where it is.
+    model, data = arms[0][0], arms[0][0].createData()
+    pin.forwardKinematics(model, data, first.q[len(first.t) // 2])
+    joints = np.array([data.oMi[j].translation for j in range(1, model.njoints)])
+    target, eye = _camera(surface, first.x, joints)
     vis["/Cameras/default/rotated/<object>"].set_property(
-        "position", [0.35 * distance, 0.25 * distance, distance]
+        "position", [float(eye[0]), float(eye[2]), float(-eye[1])]
     )
     return _write_html(
         Path(path),
@@ -529,7 +562,96 @@ def animate(
         title=title,
         labels=[(label, colours[k % 5]) for k, label in enumerate(runs)],
         ghosts=ghosts,
+        camera=(target, eye),
     )
+
+
+_FIELD_OF_VIEW = 75.0
+"""The vertical field of view of meshcat's default camera [deg]."""
+
+
+def _camera(
+    surface: Surface | None, path: FloatArray, arm: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Where the default camera looks and where it stands, in the world frame [m].
+
+    It looks at the centre of the tool's path from the free-space side (``Theta > 0``):
+    along the surface's normal there, turned aside from the path's main direction (so the
+    path runs across the picture) and raised a little, on the side from which the arm
+    hides the tool least. It stands far enough back to see the path and the arm's reach.
+    Without a surface, the normal is the horizontal direction from the base to the path.
+
+    Args:
+        surface: the object's surface, or ``None``.
+        path: the tool's positions, shape (T, 3) [m].
+        arm: the arm's joint origins from the base outwards, mid-run, shape (K, 3) [m].
+
+    Returns:
+        ``(target, position)``, each shape (3,) [m]; ``Theta(position) > 0``.
+    """
+    up = np.array([0.0, 0.0, 1.0])
+    low, high = path.min(axis=0), path.max(axis=0)
+    target = 0.5 * (low + high)
+    reach = target - arm[0]
+    if surface is not None:
+        gradient = surface.gradient(target)
+        normal = (gradient / np.linalg.norm(gradient, axis=1, keepdims=True)).sum(axis=0)
+    else:
+        normal = reach - up * (up @ reach)
+    if np.linalg.norm(normal) < 1e-9:
+        normal = up
+    normal = normal / np.linalg.norm(normal)
+
+    def tangent(v: FloatArray) -> FloatArray:
+        return v - normal * (normal @ v)
+
+    # The path's main direction in the tangent plane (its first principal axis).
+    along = tangent(np.linalg.svd(path - target, full_matrices=False)[2][0])
+    for fallback in (up, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
+        if np.linalg.norm(along) > 1e-6:
+            break
+        along = tangent(fallback)
+    side = np.cross(normal, along / np.linalg.norm(along))
+    if side[1] > 0.0 or (side[1] == 0.0 and side[0] > 0.0):
+        side = -side  # the first candidate looks from -Y (then -X): a tie goes there
+    span = float(np.ptp(path, axis=0).max())
+    radius = max(0.6 * span, float(np.linalg.norm(reach)), 0.3)
+    distance = 1.1 * radius / math.tan(math.radians(_FIELD_OF_VIEW / 2))
+    tool = path[len(path) // 2]
+    a, b = arm[:-1], arm[1:]  # the links, but the last one, which holds the tool
+
+    def sight(direction: FloatArray, start: float) -> FloatArray:
+        """Points of the line from the tool (mid-run) to the camera [m]."""
+        return tool + np.linspace(start, 1.0, 16)[:, None] * (target + distance * direction - tool)
+
+    def unhidden(direction: FloatArray) -> float:
+        """How far the links stay from the line of sight to the tool [m]."""
+        points = sight(direction, 0.25)[:, None, :]
+        u = np.einsum("skj,kj->sk", points - a, b - a)
+        u = np.clip(u / np.maximum(np.einsum("kj,kj->k", b - a, b - a), 1e-12), 0.0, 1.0)
+        return float(np.linalg.norm(points - (a + u[..., None] * (b - a)), axis=2).min())
+
+    candidates = [0.6 * normal + sign * side + 0.5 * up for sign in (1.0, -1.0)]
+    candidates = [c / np.linalg.norm(c) for c in candidates]
+    seen = [unhidden(c) for c in candidates] if len(arm) > 1 else [0.0, 0.0]
+    direction = candidates[1] if seen[1] > seen[0] + 1e-3 else candidates[0]
+
+    def blocked(direction: FloatArray) -> bool:
+        """The camera or its line of sight to the tool is not in free space."""
+        return surface is not None and not all(
+            np.all(surface.value(p) > 0.0) for p in sight(direction, 0.1)
+        )
+
+    # A concave surface can close in on the first choice: then turned towards the normal,
+    # then along the path (down a pipe), and at last brought closer.
+    options = [direction]
+    for _ in range(4):
+        options.append((options[-1] + normal) / np.linalg.norm(options[-1] + normal))
+    options += [sign * along / np.linalg.norm(along) for sign in (1.0, -1.0)]
+    direction = next((o for o in options if not blocked(o)), direction)
+    while blocked(direction) and distance > 0.02:
+        distance *= 0.7
+    return target, target + distance * direction
 
 
 def _safe(label: str) -> str:
@@ -548,6 +670,7 @@ def _write_html(
     title: str,
     labels: list[tuple[str, int]],
     ghosts: list[dict[str, Any]],
+    camera: tuple[FloatArray, FloatArray],
 ) -> Path:
     meshcat = _meshcat()
     viewer_js = (resources.files(meshcat) / "viewer" / "dist" / "main.min.js").read_text()
@@ -583,6 +706,7 @@ var assets = {assets};
 var ghosts = {json.dumps(ghosts)};
 window.finemotion = {{
   duration: {duration!r},
+  camera: {json.dumps({"target": camera[0].tolist(), "position": camera[1].tolist()})},
   commands: commands.length,
   assets: assets.length,
   seek: function (t) {{
@@ -648,6 +772,9 @@ window.finemotion = {{
       viewer.handle_command_bytearray(bytes(commands[i]));
     }}
     ghosts.forEach(tint);
+    var target = window.finemotion.camera.target;  // three.js is Y-up
+    viewer.controls.target.set(target[0], target[2], -target[1]);
+    viewer.controls.update();
     viewer.render();
     window.finemotion.ready = true;
   }}).catch(function (e) {{
@@ -665,7 +792,8 @@ window.finemotion = {{
 
 
 def inline(html: str | os.PathLike[str], *, height: int = 480) -> Any:
-    """Show an :func:`animate` file inside a Jupyter notebook (an iframe of the same HTML).
+    """Show an [`animate`][finemotion.viz.animate] file inside a Jupyter notebook (an iframe of
+    the same HTML).
 
     Returns an ``IPython.display.HTML`` object; the page is embedded whole (``srcdoc``),
     so the notebook needs no server and no file next to it.
@@ -677,7 +805,9 @@ def inline(html: str | os.PathLike[str], *, height: int = 480) -> Any:
     page = Path(html).read_text()
     return HTML(
         f'<div class="finemotion-animation"><iframe srcdoc="{escape(page, quote=True)}" '
-        f'width="100%" height="{int(height)}" style="border: 0"></iframe></div>'
+        f'width="100%" height="{int(height)}" style="border: 0"></iframe></div>',
+        # Which file the output shows, so that a tool can swap it for a poster.
+        metadata={"finemotion": {"animation": os.fspath(html)}},
     )
 
 
@@ -713,6 +843,21 @@ _CHROMIUM_ARGS = [
 ]
 
 
+def _event_loop_running() -> bool:
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        return False
+    return True
+
+
+def _duration(html: str | os.PathLike[str]) -> float:
+    """The simulated time an [`animate`][finemotion.viz.animate] file spans [s]."""
+    text = Path(html).read_text()
+    start = text.index("duration: ", text.index("window.finemotion = {")) + len("duration: ")
+    return float(text[start : text.index(",", start)])
+
+
 def render_frames(
     html: str | os.PathLike[str],
     times: Sequence[float],
@@ -724,17 +869,20 @@ def render_frames(
     requests: list[str] | None = None,
     timeout: float = 60.0,
 ) -> list[Path]:
-    """PNG screenshots of an :func:`animate` file at the given times, in headless Chromium.
+    """PNG screenshots of an [`animate`][finemotion.viz.animate] file at the given times, in
+    headless Chromium.
 
-    The browser is closed before this returns or raises.
+    The browser is closed before this returns or raises. Called where an asyncio event loop
+    runs (a Jupyter kernel's), which Playwright's synchronous API refuses, it drives the
+    browser from a thread of its own.
 
     Args:
-        html: the file written by :func:`animate`.
+        html: the file written by [`animate`][finemotion.viz.animate].
         times: simulated times to show [s].
         out_dir: where the PNG files go (``frame_0000.png``, ...).
         width: the viewport's width [px].
         height: the viewport's height [px].
-        executable: the browser; default :func:`find_chromium`.
+        executable: the browser; default [`find_chromium`][finemotion.viz.find_chromium].
         requests: if given, every URL the page requested is appended to it.
         timeout: the longest wait for the page to build its scene, and for each frame [s].
 
@@ -751,6 +899,19 @@ def render_frames(
             name="timeout",
             value=timeout,
         )
+    if _event_loop_running():
+        with concurrent.futures.ThreadPoolExecutor(max_workers=1) as pool:
+            return pool.submit(
+                render_frames,
+                html,
+                times,
+                out_dir=out_dir,
+                width=width,
+                height=height,
+                executable=executable,
+                requests=requests,
+                timeout=timeout,
+            ).result()
     try:
         from playwright.sync_api import Error as PlaywrightError
         from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
@@ -804,7 +965,8 @@ def render_video(
     height: int = 640,
     executable: str | None = None,
 ) -> Path:
-    """An MP4 of an :func:`animate` file: frames rendered by :func:`render_frames`.
+    """An MP4 of an [`animate`][finemotion.viz.animate] file: frames rendered by
+    [`render_frames`][finemotion.viz.render_frames].
 
     Encoded with the ``ffmpeg`` that ``imageio-ffmpeg`` ships.
     """
@@ -817,9 +979,7 @@ def render_video(
     from matplotlib.image import imread
 
     if duration is None:
-        text = Path(html).read_text()
-        start = text.index("duration: ", text.index("window.finemotion = {")) + len("duration: ")
-        duration = float(text[start : text.index(",", start)])
+        duration = _duration(html)
     times = [float(t) for t in np.arange(0.0, duration + 1e-9, 1.0 / fps)]
     with tempfile.TemporaryDirectory() as scratch:
         frames = render_frames(
@@ -836,3 +996,76 @@ def render_video(
         finally:
             writer.close()
     return Path(path)
+
+
+def poster(
+    html: str | os.PathLike[str],
+    *,
+    time: float | None = None,
+    link: str | bool = True,
+    caption: str | None = None,
+    width: int = 960,
+    height: int = 640,
+    executable: str | None = None,
+    timeout: float = 60.0,
+) -> Any:
+    """A still of an [`animate`][finemotion.viz.animate] file for a notebook: one frame as a
+    PNG, linked to the file.
+
+    Where [`inline`][finemotion.viz.inline] embeds the whole scene (the meshes and every
+    frame, megabytes), a poster is one frame rendered by
+    [`render_frames`][finemotion.viz.render_frames], tens of kB, so a notebook stored with
+    its outputs, or a web page made of it, stays small.
+
+    Args:
+        html: the file written by [`animate`][finemotion.viz.animate].
+        time: the simulated time shown [s]; default the middle of the animation.
+        link: where a click on the image goes: ``True`` for the file's name (the file next
+            to the notebook), an address (relative to the page that shows the poster), or
+            ``False`` for no link.
+        caption: a line of text under the image; default none.
+        width: the image's width [px].
+        height: the image's height [px].
+        executable: the browser; default [`find_chromium`][finemotion.viz.find_chromium].
+        timeout: the longest wait for the page to build its scene [s].
+
+    Returns:
+        An ``IPython.display.HTML`` object: a ``<figure>`` holding the PNG inline (base64),
+        inside a link if ``link`` is not ``False``, and the caption.
+
+    Raises:
+        BrowserNotFoundError: no Chromium.
+        MissingDependencyError: Playwright or IPython is missing.
+        RenderTimeoutError: the page did not finish loading within ``timeout``.
+        RenderError: the browser failed otherwise.
+    """
+    import tempfile
+
+    try:
+        from IPython.display import HTML
+    except ImportError as e:
+        raise MissingDependencyError(
+            "IPython is needed to display a poster", install="pip install 'finemotion[notebooks]'"
+        ) from e
+    shown = 0.5 * _duration(html) if time is None else float(time)
+    with tempfile.TemporaryDirectory() as scratch:
+        (frame,) = render_frames(
+            html,
+            [shown],
+            out_dir=scratch,
+            width=width,
+            height=height,
+            executable=executable,
+            timeout=timeout,
+        )
+        png = base64.b64encode(frame.read_bytes()).decode("ascii")
+    name = Path(html).name
+    image = (
+        f'<img src="data:image/png;base64,{png}" width="{int(width)}" height="{int(height)}" '
+        f'alt="{_html.escape(name)} at t = {shown:.2f} s" style="max-width: 100%; height: auto">'
+    )
+    if link is not False:
+        href = name if link is True else str(link)
+        image = f'<a href="{_html.escape(href)}">{image}</a>'
+    text = "" if caption is None else f"<figcaption>{_html.escape(caption)}</figcaption>"
+    return HTML(f'<figure class="finemotion-poster">{image}{text}</figure>')

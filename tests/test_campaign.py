@@ -578,3 +578,56 @@ def test_an_unreachable_dask_address_is_a_clear_error(tmp_path, capsys):
     args = ["campaign", str(small(tmp_path, samples=1)), "--executor", "tcp://127.0.0.1:9"]
     assert main([*args, "--out", str(tmp_path / "out"), "--quiet", "--no-figures"]) == 2
     assert "start one (dask scheduler) or use --executor local" in capsys.readouterr().err
+
+
+STORED_CAMPAIGNS = Path(__file__).resolve().parents[1] / "docs" / "campaigns"
+
+
+@pytest.mark.parametrize("name", ["paper_claim", "paper_claim_continuous", "paper_claim_realistic"])
+def test_a_stored_report_shows_every_figure_it_has_with_a_caption(name):
+    folder = STORED_CAMPAIGNS / name
+    lines = (folder / "report.md").read_text().splitlines()
+    shown = [line[2:].split("]")[0] for line in lines if line.startswith("![")]
+    assert sorted(shown) == sorted(p.name for p in folder.glob("*.png"))
+    assert {"success_rates.png", "band_error.png"} <= set(shown)
+    for figure in shown:
+        at = lines.index(f"![{figure}]({figure})")
+        caption = lines[at + 2]
+        assert lines[at + 1] == "", figure
+        assert caption.startswith("*"), figure
+        assert caption.endswith("*"), figure
+        assert len(caption) > 40, figure
+
+
+def test_a_stored_campaign_report_is_rewritten_from_its_table(tmp_path):
+    """The stored report and figures are what the code draws from the stored table."""
+    from matplotlib.testing.compare import compare_images
+
+    from finemotion.studies.report import read_campaign_result, write_campaign_report
+
+    name = "paper_claim_continuous"
+    stored = STORED_CAMPAIGNS / name
+    result = read_campaign_result(stored, load_study(name))
+    assert len(result.rows) == 2000
+    assert all(
+        r["first_contact_s"] is None or math.isfinite(r["first_contact_s"]) for r in result.rows
+    )
+    written = write_campaign_report(result, tmp_path)
+    assert [p.name for p in written] == [
+        "report.md",
+        "success_rates.png",
+        "band_error.png",
+        "outcomes.png",
+    ]
+    assert (tmp_path / "report.md").read_text() == (stored / "report.md").read_text()
+    for figure in written[1:]:
+        assert compare_images(str(stored / figure.name), str(figure), tol=1) is None, figure.name
+    # A table that is not the campaign's is refused, and so is a folder without one.
+    with pytest.raises(fm.ConfigError, match="runs of campaign 'paper_claim'"):
+        read_campaign_result(stored, load_study("paper_claim"))
+    with pytest.raises(fm.ConfigError, match=r"holds no results\.parquet or results\.csv"):
+        read_campaign_result(tmp_path, load_study(name))
+    # The same rows from the table written as CSV.
+    result.table.to_csv(tmp_path / "results.csv", index=False)
+    again = read_campaign_result(tmp_path, load_study(name))
+    assert again.rates() == result.rates()

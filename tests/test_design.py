@@ -228,14 +228,16 @@ def test_the_theory_page_quotes_the_numbers_the_design_gives():
         arm = load(name)
         rho = held_loop_gain(arm, np.full(arm.nv, 10.0), 1e-3, [arm.reference_configuration])
         quoted.append(f"{rho:.3g}")
+    words = " ".join(page.split())  # the page's prose, line breaks aside
     assert (
-        f"rho = {quoted[0]} on the UR5, {quoted[1]} on the UR10, {quoted[2]} on the z1 and "
-        f"{quoted[3]} on the\nxArm 7"
-    ) in page
+        f"$\\rho$ is {quoted[0]} on the UR5, {quoted[1]} on the UR10, {quoted[2]} on the z1 "
+        f"and {quoted[3]} on the xArm 7"
+    ) in words
     setup = fm.studies.build_setup(study("panda_pillar_nozzle").scenario)
     postures = trajectory_postures(setup.trajectory)
     D = np.max([np.diag(setup.model.mass_matrix(q)) for q in postures], axis=0)
-    assert f"mu_max = {held_loop_gain(setup.model, D, 1.0, postures):.3g} on the Panda" in page
+    mu_max = held_loop_gain(setup.model, D, 1.0, postures)
+    assert f"$\\mu_{{\\max}} = {mu_max:.3g}$ on the Panda" in words
     # The xArm's damping: the step the warning names.
     xarm = table_task("xarm7")
     controller = fm.ComputedTorqueController(xarm.model, xarm.trajectory, control_period=1e-3)
@@ -249,4 +251,4 @@ def test_the_theory_page_quotes_the_numbers_the_design_gives():
             control_period=1e-3,
             task=xarm.task,
         )
-    assert f"`dt < {1e3 * w[0].message.largest_stable:.2g} ms`" in page
+    assert f"needs $h < {1e3 * w[0].message.largest_stable:.2g}$ ms" in words

@@ -260,7 +260,7 @@ def test_the_consistent_adaptation_table_is_what_the_runs_give():
             "| smallest pseudo-inertia eigenvalue | "
             + f"{eig.min():.2f}".replace("-", minus)
             + f" (below zero from {1e3 * first:.0f} ms) | {sci(eig_c.min())} |",
-            f"| max \\|phi\\| | {1e3 * phi:.0f} mm | {1e3 * phi_c:.1f} mm |",
+            f"| $\\max\\lvert\\varphi\\rvert$ | {1e3 * phi:.0f} mm | {1e3 * phi_c:.1f} mm |",
             f"| final joint error, max over the joints | {sci(error)} rad | {sci(error_c)} rad |",
         ],
         "docs/concepts/identification.md",
@@ -300,7 +300,7 @@ def test_the_consistent_adaptation_table_is_what_the_runs_give():
     present(
         IDENTIFICATION,
         [
-            f"max \\|phi\\| of {1e6 * peaks[False]:.1f} um without the option and "
+            f"$\\max\\lvert\\varphi\\rvert$ of {1e6 * peaks[False]:.1f} um without the option and "
             f"{1e6 * peaks[True]:.1f} um with it",
         ],
         "docs/concepts/identification.md",

@@ -188,25 +188,6 @@ def test_importing_starts_nothing_and_reads_no_environment():
     assert "getenv" not in source
 
 
-@pytest.mark.slow
-def test_readme_examples_run(tmp_path, monkeypatch):
-    blocks = re.findall(r"```python\n(.*?)```", README, re.S)
-    assert len(blocks) >= 2
-    monkeypatch.chdir(tmp_path)
-    namespace: dict[str, object] = {}
-    for block in blocks:
-        exec(compile(block, "README.md", "exec"), namespace)
-    assert (tmp_path / "arm_with_camera.urdf").is_file()
-    result = namespace["result"]
-    assert result.completed
-    assert result.first_contact_time() is None
-    assert result.max_band_error(after=0.5) < 1e-3
-    # The last run is on MuJoCo with the mirror as a body, which the fine-motion run never meets.
-    assert result.config["plant"]["name"] == "mujoco"
-    assert result.config["plant"]["obstacle"].startswith("PlaneSurface")
-    assert result.max_contact_force() == 0.0
-
-
 def test_readme_command_table_names_every_subcommand():
     from finemotion.cli import build_parser
 

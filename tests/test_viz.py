@@ -6,13 +6,16 @@ with the message that says so, never skip.
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import gzip
+import io
 import json
 import os
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -137,6 +140,12 @@ def test_html_holds_the_scene_and_references_nothing_remote(html):
     assert re.search(r"<link[^>]+href=", text) is None
 
 
+def test_the_same_runs_make_the_same_file(runs, html, tmp_path):
+    """meshcat's time-based UUIDs are renumbered, so a file shipped with docs is stable."""
+    again = viz.animate(runs, path=tmp_path / "paper.html", surface=MIRROR)
+    assert again.read_bytes() == html.read_bytes()
+
+
 def test_a_real_browser_shows_the_robot_moving_and_loads_nothing_remote(html, tmp_path):
     before_processes = chromium_processes()
     before_sockets = listening_sockets()
@@ -208,6 +217,50 @@ def test_inline_embeds_the_same_page(html):
     assert '<iframe srcdoc="' in shown.data
     assert 'height="300"' in shown.data
     assert "MeshCat.Viewer" in shown.data
+    assert shown.metadata == {"finemotion": {"animation": str(html)}}
+
+
+def poster_png(shown) -> np.ndarray:
+    """The pixels of a poster's inline PNG."""
+    match = re.search(r'<img src="data:image/png;base64,([^"]+)"', shown.data)
+    assert match is not None
+    return imread(io.BytesIO(base64.b64decode(match.group(1))), format="png")[..., :3]
+
+
+def test_a_poster_is_one_frame_linked_to_the_animation(html):
+    shown = viz.poster(html, width=320, height=240)
+    assert shown.data.startswith('<figure class="finemotion-poster"><a href="paper.html"><img ')
+    assert 'alt="paper.html at t = 0.50 s"' in shown.data  # the middle of the 1 s runs
+    assert "<figcaption>" not in shown.data
+    assert "<iframe" not in shown.data
+    assert len(shown.data) < 100_000  # the page itself is megabytes
+    pixels = poster_png(shown)
+    assert pixels.shape == (240, 320, 3)
+    background = np.median(pixels.reshape(-1, 3), axis=0)
+    assert (np.abs(pixels - background).sum(axis=2) > 0.3).sum() > 500  # the scene is drawn
+
+
+def test_a_poster_renders_inside_a_running_event_loop(html):
+    """As in a Jupyter kernel, where Playwright's synchronous API refuses to run."""
+
+    async def in_a_kernel():
+        return viz.poster(html, time=0.0, link=False, caption="a < b", width=320, height=240)
+
+    shown = asyncio.run(in_a_kernel())
+    assert "<a href" not in shown.data
+    assert 'alt="paper.html at t = 0.00 s"' in shown.data
+    assert shown.data.endswith("<figcaption>a &lt; b</figcaption></figure>")
+    assert poster_png(shown).shape == (240, 320, 3)
+
+
+def test_a_poster_without_a_browser_or_playwright_says_what_to_install(html, tmp_path, monkeypatch):
+    with monkeypatch.context() as patched:
+        patched.setitem(sys.modules, "playwright.sync_api", None)
+        with pytest.raises(fm.MissingDependencyError, match=r"pip install 'finemotion\[viz\]'"):
+            viz.poster(html)
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(viz.BrowserNotFoundError, match="apt-get install chromium"):
+        viz.poster(html, link="elsewhere.html")
 
 
 # ---------------------------------------------------------------- any arm
@@ -386,3 +439,143 @@ def test_render_frames_raises_its_own_timeout_error(tmp_path):
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(fm.ConfigError, match="timeout must be a positive number"):
             viz.render_frames(page, [0.0], out_dir=tmp_path / "frames", timeout=bad)
+
+
+# ---------------------------------------------------------------------- the camera
+
+FIELD_OF_VIEW = 75.0
+"""meshcat's camera: vertical field of view [deg] (its three.js PerspectiveCamera)."""
+
+
+def camera_of(html: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The default camera's target and position [m] (world frame), as the page states them;
+    the scene's own camera command must put it there."""
+    text = html.read_text()
+    assert f"PerspectiveCamera({FIELD_OF_VIEW:g}," in text  # the field of view assumed here
+    stated = json.loads(re.search(r"camera: (\{.*?\}),\n", text).group(1))
+    commands, _ = scene(html)
+    cameras = [c for c in commands if c.get("path", "").startswith("/Cameras")]
+    # Only the position: a moved /Cameras/default would orbit one point and look at another.
+    assert [(c["type"], c["path"], c.get("property")) for c in cameras] == [
+        ("set_property", "/Cameras/default/rotated/<object>", "position")
+    ]
+    x, y, z = cameras[0]["value"]  # three.js is Y-up
+    np.testing.assert_allclose([x, -z, y], stated["position"], rtol=0, atol=1e-12)
+    return np.array(stated["target"]), np.array(stated["position"])
+
+
+def assert_the_camera_shows_the_tool(html: Path, surface: fm.Surface, path: np.ndarray) -> None:
+    """From free space, every tool position in the field of view, no object in between."""
+    target, eye = camera_of(html)
+    assert np.all(surface.value(eye) > 0.0)
+    assert np.all(path.min(axis=0) - 1e-9 <= target)
+    assert np.all(target <= path.max(axis=0) + 1e-9)
+    look = (target - eye) / np.linalg.norm(target - eye)
+    for tool in path[:: max(1, len(path) // 50)]:
+        to_tool = tool - eye
+        angle = np.degrees(np.arccos(to_tool @ look / np.linalg.norm(to_tool)))
+        assert angle < FIELD_OF_VIEW / 2  # the vertical half-angle; the horizontal is wider
+        sight = eye + np.linspace(0.0, 0.98, 60)[:, None] * to_tool
+        assert min(surface.value(p).min() for p in sight) > 0.0
+
+
+def test_the_camera_looks_at_the_tool_from_the_free_side_of_the_mirror(runs, html):
+    first = runs["fine_motion"]
+    assert np.all(MIRROR.value(first.x[0]) > 0.0)
+    assert_the_camera_shows_the_tool(html, MIRROR, first.x)
+    target, eye = camera_of(html)
+    assert eye[0] < 1.2 - 0.3  # well in front of the mirror (normal -x), not behind it
+    # The arm (in the X-Z plane) is seen across its plane, not edge-on.
+    assert abs(eye[1] - target[1]) > 0.5 * np.linalg.norm(eye - target)
+
+
+def browser_camera(html: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Where the page's camera stands and the way it looks once the scene is built [m]."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=viz.find_chromium(), args=viz._CHROMIUM_ARGS, headless=True
+        )
+        try:
+            page = browser.new_page(viewport={"width": 640, "height": 480})
+            page.goto(html.resolve().as_uri())
+            page.wait_for_function("window.finemotion && window.finemotion.ready")
+            seen = page.evaluate(
+                """() => {
+                  const c = viewer.camera;
+                  c.updateMatrixWorld();
+                  const eye = c.position.clone(), look = c.position.clone();
+                  c.getWorldPosition(eye);
+                  c.getWorldDirection(look);
+                  return {eye: eye.toArray(), look: look.toArray()};
+                }"""
+            )
+        finally:
+            browser.close()
+    # three.js is Y-up: its (x, y, z) is the scene's (x, -z, y).
+    return tuple(np.array([v[0], -v[2], v[1]]) for v in (seen["eye"], seen["look"]))
+
+
+def test_the_browser_camera_is_the_stated_one_and_the_frame_shows_the_tool(runs, html, tmp_path):
+    target, eye = camera_of(html)
+    seen_eye, seen_look = browser_camera(html)
+    np.testing.assert_allclose(seen_eye, eye, rtol=0, atol=1e-9)
+    look = (target - eye) / np.linalg.norm(target - eye)
+    np.testing.assert_allclose(seen_look, look, rtol=0, atol=1e-9)
+    # Project the tool at t = 0.5 s into a frame: the blue link that holds it is drawn there.
+    width, height = 640, 480
+    (frame,) = viz.render_frames(html, [0.5], out_dir=tmp_path, width=width, height=height)
+    pixels = imread(frame)[..., :3]
+    r = runs["fine_motion"]
+    tool = r.x[np.searchsorted(r.t, 0.5)]
+    right = np.cross(look, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, look)
+    depth = (tool - eye) @ look
+    half = np.tan(np.radians(FIELD_OF_VIEW / 2))
+    u = width / 2 * (1 + (tool - eye) @ right / depth / (half * width / height))
+    v = height / 2 * (1 - (tool - eye) @ up / depth / half)
+    assert 0 < u < width
+    assert 0 < v < height
+    near = pixels[int(v) - 12 : int(v) + 13, int(u) - 12 : int(u) + 13]
+    blue = (near[..., 2] > 0.8) & (near[..., 0] < 0.35) & (near[..., 1] < 0.6)
+    assert blue.sum() > 10, "the tool's link is not where the camera should show it"
+
+
+def test_the_camera_shows_a_ur5_tool_over_a_sphere_a_table_and_inside_a_pipe(tmp_path):
+    ur5 = fm.Robot.from_example("ur5")
+    moving = short_runs(ur5)
+    path = moving["run0"].x
+    centre = path.mean(axis=0) - np.array([0.0, 0.0, 0.3])
+    dome = fm.SphereSurface(centre, float(np.linalg.norm(path - centre, axis=1).min()) - 0.02)
+    table = fm.PlaneSurface(path.min(axis=0) - np.array([0.0, 0.0, 0.02]), [0.0, 0.0, 1.0])
+    # Inside a pipe along the path's main direction: free space is the pipe's inside.
+    middle = path.mean(axis=0)
+    axis = np.linalg.svd(path - middle)[2][0]
+    radius = 0.03 + float(np.linalg.norm(np.cross(path - middle, axis), axis=1).max())
+
+    def off_axis(x):
+        d = x - middle
+        return d - axis * (axis @ d)
+
+    def hessian(x):
+        w = off_axis(x)
+        u = w / np.linalg.norm(w)
+        return -(np.eye(3) - np.outer(axis, axis) - np.outer(u, u)) / np.linalg.norm(w)
+
+    pipe = fm.ImplicitSurface(
+        lambda x: radius - np.linalg.norm(off_axis(x)),
+        gradient=lambda x: -off_axis(x) / np.linalg.norm(off_axis(x)),
+        hessian=hessian,
+        name="pipe",
+    )
+    for name, surface in (("dome", dome), ("table", table), ("pipe", pipe)):
+        assert min(surface.value(x).min() for x in path) > 0.0, name
+        html = viz.animate(moving, path=tmp_path / f"{name}.html", surface=surface)
+        assert_the_camera_shows_the_tool(html, surface, path)
+
+
+def test_the_default_camera_is_deterministic(runs, html, tmp_path):
+    again = viz.animate(runs, path=tmp_path / "again.html", surface=MIRROR)
+    np.testing.assert_array_equal(camera_of(again)[1], camera_of(html)[1])

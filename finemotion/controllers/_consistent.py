@@ -15,7 +15,7 @@ class ConsistentProjection:
 
     The state keeps the plain estimate ``theta`` of the adaptation law; the controller
     uses ``P(theta)``: each body's 4x4 pseudo-inertia with its eigenvalues raised to at
-    least :data:`PSEUDO_INERTIA_FLOOR` times the sum of its positive ones (the trace itself
+    least `PSEUDO_INERTIA_FLOOR` times the sum of its positive ones (the trace itself
     can be negative far outside the set), which makes it positive definite (positive mass,
     triangle inequalities), and damping clipped at zero. The state's rate adds
     ``(P(theta) - theta) / period``, so that the estimate itself returns to the set within

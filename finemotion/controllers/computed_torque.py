@@ -42,7 +42,8 @@ def gains_from_poles(poles: Sequence[float]) -> tuple[float, float]:
 
 @dataclass(frozen=True, kw_only=True)
 class ComputedTorqueConfig:
-    """Gains of :class:`ComputedTorqueController` (diagonals). Kp: (nv,) > 0; Kv: (nv,) > 0."""
+    """Gains of [`ComputedTorqueController`][finemotion.ComputedTorqueController] (diagonals). Kp:
+    (nv,) > 0; Kv: (nv,) > 0."""
 
     Kp: FloatArray
     Kv: FloatArray
@@ -54,6 +55,8 @@ class ComputedTorqueConfig:
 
 class ComputedTorqueController(Controller):
     """``tau = M_hat (a_d - Kv e' - Kp e) + C_hat v + g_hat + B0_hat v`` (one RNEA of the model).
+
+    Theory: [the baselines][the-baselines].
 
     ``e = q - q_d``; the model is the controller's belief, fixed. Knows nothing of the
     surface. Give ``Kp`` and ``Kv``, or ``poles``.

@@ -92,7 +92,8 @@ def diagonal_gain(
 class _DesiredCache:
     """The desired trajectory at the times a simulation will ask for, computed once.
 
-    ``entry(sample, i)`` turns row ``i`` of a :class:`JointSamples` into what the
+    ``entry(sample, i)`` turns row ``i`` of a [`JointSamples`][finemotion.JointSamples] into what
+    the
     controller needs.
     """
 
@@ -121,8 +122,8 @@ class Controller(ABC):
     """A joint-torque controller tracking a desired joint trajectory.
 
     Subclasses hold a frozen configuration and a ``Robot`` — the controller's belief
-    about the arm, never the plant's robot — and implement :meth:`init` and
-    :meth:`step`.
+    about the arm, never the plant's robot — and implement [`init`][finemotion.Controller.init] and
+    [`step`][finemotion.Controller.step].
     """
 
     def __init__(
@@ -242,8 +243,10 @@ class Controller(ABC):
 
         Args:
             truth: the plant's (true) arm.
-            q: (T, nq) logged positions; S: (T, nv) sliding variables;
-            tracking_error: (T, k); theta_hat: (T, p) estimates in use.
+            q: logged joint positions, shape (T, nq) [rad].
+            S: logged sliding variables, shape (T, nv) [rad/s].
+            tracking_error: the law's tracking error, shape (T, k).
+            theta_hat: the parameter estimates in use, shape (T, p).
 
         Returns:
             ``V(t)``, or ``None`` for a law whose stability argument has none (the default).

@@ -9,22 +9,25 @@ term ``-Kd S[k]`` acts on ``M S_dot = -Kd S[k] + ...`` for a whole period ``T``;
 reference this is ``S[k+1] = (I - T M^-1 Kd) S[k]``. Its eigenvalues are ``1 - rho_i`` with
 ``rho_i = T mu_i`` and ``mu_i`` the (real, positive) eigenvalues of ``M^-1 Kd``. The loop is
 stable when ``rho = T max mu < 2`` and free of sign-alternating ringing when ``rho < 1``.
-A uniform ``Kd`` does not carry from one arm to another: ``rho`` is 0.66 on the UR5 with
-``Kd = 10`` and 10 to 370 on arms with light wrists. The design therefore takes ``Kd``
+A uniform ``Kd`` does not carry from one arm to another: with ``Kd = 10`` at 1 kHz, at each
+arm's reference posture, ``rho`` is 0.632 on the UR5 and 13.2 to 73 on the z1, the UR10 and
+the xArm 7, whose wrists are tens of times lighter (Theory:
+[the held damping loop][the-held-damping-loop]). The design therefore takes ``Kd``
 proportional to each joint's effective inertia,
 
     Kd = kappa D,   D_i = min over the postures of 1 / (M_hat(q)^-1)_ii,
     kappa = rho* / (T max over the postures of mu_max(M_hat(q)^-1 D)),
 
-so that the largest loop gain along the trajectory is exactly ``rho*`` (:data:`LOOP_GAIN`,
+so that the largest loop gain along the trajectory is exactly ``rho*`` (`LOOP_GAIN`,
 0.5: a factor 4 below the bound, so the true arm may be up to 4 times lighter than the
 model before the loop rings out of control). ``1 / (M^-1)_ii`` is the inertia a torque at
 joint ``i`` alone accelerates when the other joints are free. With it every diagonal entry
 of ``M^-1 D`` is 1, so ``mu_max <= nv`` whatever the coupling; ``diag(M)`` instead lets
-one strongly coupled pair of joints (``mu_max`` of 80 on the Panda) crush every gain.
+one strongly coupled pair of joints (``mu_max`` = 26.6 on the Panda's pillar task) crush
+every gain.
 
 **The other loops.** ``alpha`` (and Slotine–Li's ``Lambda``) closes a first-order loop on
-the tracking error: ``alpha T`` = :data:`TRACKING_GAIN` (0.01: 10 1/s at 1 kHz, the paper's
+the tracking error: ``alpha T`` = `TRACKING_GAIN` (0.01: 10 1/s at 1 kHz, the paper's
 value). Computed torque's poles are ``-0.24 / T`` and ``-0.25 / T`` (the paper's -240 and
 -250 at 1 kHz). The constraint stabilizer is the sampled sliding mode at the period (its
 boundary layer is matched to ``T`` by construction), with ``a = nu = min(10, 0.1 / T)``
@@ -32,13 +35,13 @@ boundary layer is matched to ``T`` by construction), with ``a = nu = min(10, 0.1
 
 **The adaptation.** Parameters of very different sizes (kilograms, 1e-4 kg m^2) adapt at
 the same *relative* rate when ``Gamma = gamma diag(s)^2`` with ``s_i`` the size of
-parameter ``i`` (:func:`parameter_scales`). In the damped regime the damping loop is fast
+parameter ``i`` (`parameter_scales`). In the damped regime the damping loop is fast
 and ``S = Kd^-1 Y_r dtheta``, so the parameter error obeys
 ``d/dt dtheta = -Gamma Y_r^T Kd^-1 Y_r dtheta``; ``gamma`` makes the fastest combination
-converge at ``adaptation_rate`` [1/s] (:data:`ADAPTATION_RATE`, 2 1/s) along the
+converge at ``adaptation_rate`` [1/s] (`ADAPTATION_RATE`, 2 1/s) along the
 trajectory, with ``Y_r`` evaluated on the desired motion.
 
-Under continuous control there is no period: the design uses :data:`CONTINUOUS_PERIOD`
+Under continuous control there is no period: the design uses `CONTINUOUS_PERIOD`
 (1 ms), so that a continuous run and a 1 kHz run use the same gains.
 """
 
@@ -100,11 +103,13 @@ _DESIGN_SAMPLES = 41
 
 @dataclass(frozen=True, kw_only=True)
 class GainDesign:
-    """The gains :func:`design_gains` chose, and the numbers behind them.
+    """The gains [`design_gains`][finemotion.design_gains] chose, and the numbers behind them.
+
+    Theory: [gains designed from the model][gains-designed-from-the-model].
 
     Attributes:
         control_period: the control period asked for (``None``: continuous) [s].
-        period: the ``T`` the rule used (``control_period`` or :data:`CONTINUOUS_PERIOD`) [s].
+        period: the ``T`` the rule used (``control_period`` or `CONTINUOUS_PERIOD`) [s].
         Kd: damping, shape (nv,) [N m s/rad].
         alpha: the fine-motion tracking gain (also Slotine–Li's ``Lambda``) [1/s].
         Gamma: adaptation gain, shape (p,).
@@ -170,7 +175,7 @@ class GainDesign:
 
 
 def design_period(control_period: float | None) -> float:
-    """The ``T`` of the rule: the control period, or :data:`CONTINUOUS_PERIOD`."""
+    """The ``T`` of the rule: the control period, or `CONTINUOUS_PERIOD`."""
     if control_period is None:
         return CONTINUOUS_PERIOD
     return check.positive(control_period, "control_period")
@@ -237,23 +242,32 @@ def design_gains(
 ) -> GainDesign:
     """Gains for every controller and stabilizer of finemotion, from the controller's model.
 
+    Theory: [gains designed from the model][gains-designed-from-the-model].
+
     Args:
         model: the controller's model (its belief, not the true arm).
         trajectory: the desired motion: the design holds at its postures (41 in time) and
             scales the adaptation on its regressor. ``None``: the model's reference posture,
             at rest.
         control_period: the sampling period [s]; ``None`` for continuous control (the rule
-            then uses :data:`CONTINUOUS_PERIOD`).
+            then uses `CONTINUOUS_PERIOD`).
         loop_gain: ``rho*``, in (0, 2).
         adaptation_rate: the fastest parameter combination's convergence rate, >= 0 [1/s]
             (0: no adaptation).
         Kd: a damping to keep, shape (nv,): the adaptation is then designed around it.
 
     Returns:
-        A :class:`GainDesign`; its fields are the keyword arguments of the controllers.
+        A [`GainDesign`][finemotion.GainDesign]; its fields are the keyword arguments of the
+        controllers.
 
     Raises:
         ConfigError: a non-positive period, a loop gain outside (0, 2), a negative rate.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> design = fm.design_gains(fm.paper_arm(), control_period=1e-3)
+        >>> design.Kd.round(0)    # [N m s/rad]
+        array([582.,  72.])
     """
     if not isinstance(model, Robot):
         raise ConfigError(f"model must be a finemotion.Robot, got {model!r}", name="model")
@@ -307,7 +321,8 @@ def fill_in(
     """A controller's gains: the ones ``given``, the others (``None``) designed.
 
     Args:
-        given: gain name -> value or ``None``; names are :class:`GainDesign` fields
+        given: gain name -> value or ``None``; names are [`GainDesign`][finemotion.GainDesign]
+            fields
             (``Kd``, ``Gamma``, ``alpha``, ``Lambda``, ``lambda_d``, ``stabilizer``).
 
     Returns:
@@ -342,7 +357,7 @@ def design_poles(control_period: float | None) -> tuple[float, float]:
 def design_stabilizer(
     control_period: float | None, *, compensation: float = 1.0, delay_periods: int = 0
 ) -> SampledSlidingModeStabilizer:
-    """The sampled sliding-mode stabilizer at the period (:data:`CONTINUOUS_PERIOD` when
+    """The sampled sliding-mode stabilizer at the period (`CONTINUOUS_PERIOD` when
     continuous), ``a = nu = min(10, 0.1 / T)`` [1/s], ``b = 50`` m/s^2; ``compensation``
     and ``delay_periods`` are the stabilizer's options."""
     T = design_period(control_period)
@@ -396,7 +411,8 @@ def _frozen(a: FloatArray) -> FloatArray:
 def check_held_loop(
     gain: str, value: Any, loop_rate: float, period: float | None, *, stacklevel: int = 3
 ) -> None:
-    """Warn (:class:`UnstableGainWarning`) when the loop of ``gain`` held over ``period``
+    """Warn ([`UnstableGainWarning`][finemotion.UnstableGainWarning]) when the loop of ``gain``
+    held over ``period``
     is unstable: ``period * loop_rate >= 2``. Nothing under continuous control."""
     if period is None:
         return

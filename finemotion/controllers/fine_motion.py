@@ -38,7 +38,11 @@ TRAJECTORY_TOLERANCE = 1e-6
 
 @dataclass(frozen=True, kw_only=True)
 class FineMotionConfig:
-    """Gains and options of :class:`FineMotionController` (diagonals of the gain matrices).
+    """Gains and options of [`FineMotionController`][finemotion.FineMotionController] (diagonals
+    of the gain matrices).
+
+    Theory: [physically consistent adaptation][theory-consistent-adaptation], [robust
+        adaptation][robust-adaptation].
 
     Attributes:
         Kd: (nv,) > 0 [N m s/rad]. Gamma: (p,) >= 0 (0: no adaptation of that entry).
@@ -72,6 +76,9 @@ class FineMotionConfig:
 
 class FineMotionController(Controller):
     """Adaptive tracking on the growth surface, with the multiplier that keeps the tool there.
+
+    Theory: [the control and adaptation laws][the-control-and-adaptation-laws], [the stability
+        argument][the-stability-argument].
 
     With the partition ``q = (q1, q2)`` of the constraint (§3) and ``Q``, ``Qdot``
     of the joint-space decomposition (eqs. 12–14)::
@@ -116,16 +123,29 @@ class FineMotionController(Controller):
             ``-sigma |S| (theta_hat - theta_0)`` (``'e'``, [s/rad]) to the adaptation (0: off).
         leakage_kind: ``'sigma'`` or ``'e'``-modification.
 
-    A gain left out (``None``) is designed by :func:`~finemotion.design_gains` from the
-    model, the trajectory and ``control_period``; :attr:`design` holds the design and
-    :attr:`designed` the names it filled in. An explicit ``Kd`` or ``alpha`` whose held
+    A gain left out (``None``) is designed by [`design_gains`][finemotion.design_gains] from the
+    model, the trajectory and ``control_period``; `design` holds the design and
+    `designed` the names it filled in. An explicit ``Kd`` or ``alpha`` whose held
     loop is unstable at ``control_period`` (``T max eig(M_hat^-1 Kd) >= 2``) raises an
-    :class:`~finemotion.UnstableGainWarning` naming the gain, ``rho`` and the largest
+    [`UnstableGainWarning`][finemotion.UnstableGainWarning] naming the gain, ``rho`` and the largest
     stable value.
 
     Raises:
         ConfigError: non-positive gains, wrong sizes, a trajectory off the growth
             surface, an unknown multiplier mode.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> arm = fm.paper_arm()
+        >>> mirror = fm.PlaneSurface(point=[1.2, 0, 0], normal=[-1, 0, 0])
+        >>> task = fm.Constraint(arm, mirror, clearance=0.001)
+        >>> path = fm.slide_on_plane(mirror, 0.001, [1.199, 0, -0.2], [0, 0, 1], speed=0.16,
+        ...                          ramp_time=0.5)
+        >>> desired = fm.plan_on_surface(task, path, duration=1.0, q_guess=[-0.88, 1.67])
+        >>> belief = arm.perturbed(mass_scale=0.9, inertia_scale=0.9)
+        >>> controller = fm.FineMotionController(belief, task, desired, control_period=1e-3)
+        >>> controller.design.Kd.round(0)    # designed from the belief [N m s/rad]
+        array([2867.,  649.])
     """
 
     def __init__(
@@ -390,6 +410,8 @@ class FineMotionController(Controller):
         theta_hat: FloatArray,
     ) -> FloatArray | None:
         """``V = (S^T M S + dtheta^T Gamma^-1 dtheta + dq1^T P dq1) / 2`` (eq. 20), true M, theta.
+
+        Theory: [the stability argument][the-stability-argument].
 
         ``P = 2 alpha K1`` with ``K1`` the q1 block of ``Kd + B0`` (the true damping);
         entries of ``theta`` with ``Gamma = 0`` do not adapt and are left out (their error

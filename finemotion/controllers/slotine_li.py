@@ -30,7 +30,7 @@ _EMPTY = np.zeros(0)
 
 @dataclass(frozen=True, kw_only=True)
 class SlotineLiConfig:
-    """Gains of :class:`SlotineLiController` (diagonals).
+    """Gains of [`SlotineLiController`][finemotion.SlotineLiController] (diagonals).
 
     Attributes:
         Kd: (nv,) > 0. Gamma: (p,) >= 0. Lambda: (nv,) > 0 [1/s].
@@ -49,6 +49,8 @@ class SlotineLiConfig:
 class SlotineLiController(Controller):
     """Slotine–Li: ``v_r = v_d - Lambda e``, ``tau = Y_r theta_hat - Kd s``.
 
+    Theory: [the baselines][the-baselines].
+
     The adaptation is ``d/dt theta_hat = -Gamma Y_r^T s``, with ``e = q - q_d`` and
     ``s = v - v_r``. It tracks the same joint trajectory as the fine-motion controller
     and knows nothing of the surface. The state is ``theta_hat``.
@@ -62,13 +64,13 @@ class SlotineLiController(Controller):
             set, the state pulled back onto it within ``consistency_period`` [s] (default
             the control period, 1 ms when continuous). On by default.
         dead_zone: the adaptation's dead zone on ``s`` [rad/s], as for
-            :class:`~finemotion.FineMotionController` (0: off).
+            [`FineMotionController`][finemotion.FineMotionController] (0: off).
         leakage: its ``sigma``- or ``e``-modification gain (0: off).
         leakage_kind: ``'sigma'`` or ``'e'``.
 
-    Gains left out are designed by :func:`~finemotion.design_gains` (:attr:`design`,
-    :attr:`designed`); explicit ``Kd`` or ``Lambda`` that make the held loop unstable at
-    ``control_period`` raise an :class:`~finemotion.UnstableGainWarning`.
+    Gains left out are designed by [`design_gains`][finemotion.design_gains] (`design`,
+    `designed`); explicit ``Kd`` or ``Lambda`` that make the held loop unstable at
+    ``control_period`` raise an [`UnstableGainWarning`][finemotion.UnstableGainWarning].
     """
 
     def __init__(

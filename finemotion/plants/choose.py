@@ -12,8 +12,9 @@ from finemotion.surfaces import Surface
 __all__ = ["PLANT_NAMES", "true_plant"]
 
 PLANT_NAMES = ("pinocchio", "mujoco")
-"""The free plants a study can run on: Pinocchio's ABA (:class:`FreePlant`) or MuJoCo
-(:class:`MujocoPlant`)."""
+"""The free plants a study can run on: Pinocchio's ABA ([`FreePlant`][finemotion.FreePlant]) or
+MuJoCo
+([`MujocoPlant`][finemotion.MujocoPlant])."""
 
 
 def true_plant(
@@ -23,10 +24,11 @@ def true_plant(
     external_force: ExternalForce | None = None,
     obstacle: Surface | None = None,
 ) -> Plant:
-    """The free plant ``name`` (one of :data:`PLANT_NAMES`) for the true arm ``robot``.
+    """The free plant ``name`` (one of [`PLANT_NAMES`][finemotion.plants.PLANT_NAMES]) for the
+    true arm ``robot``.
 
     On ``"mujoco"`` the real object ``obstacle`` becomes a body the tool can hit when
-    MuJoCo has a geom for it (:data:`~finemotion.plants.OBSTACLE_KINDS`); other surfaces,
+    MuJoCo has a geom for it ([`OBSTACLE_KINDS`][finemotion.plants.OBSTACLE_KINDS]); other surfaces,
     and every surface on ``"pinocchio"``, are only measured against (contact is detected,
     nothing pushes back).
 

@@ -1,13 +1,14 @@
 """The MuJoCo plant: the same URDF arm simulated by a second, independent physics engine.
 
 A controller tested only against the model it was written with proves little. This plant
-loads the :class:`~finemotion.Robot`'s URDF into MuJoCo (``mujoco.MjSpec.from_file``),
+loads the [`Robot`][finemotion.Robot]'s URDF into MuJoCo (``mujoco.MjSpec.from_file``),
 so the dynamics come from MuJoCo's own parser and recursive algorithms, and can put the
 real object into the world as a body that the tool actually hits.
 
 What is built (the choices are the plant's, documented in the "MuJoCo plant" concept page):
 
-- the URDF is :meth:`Robot.to_urdf` of the plant's arm (its inertias, damping, payloads
+- the URDF is [`Robot.to_urdf`][finemotion.Robot.to_urdf] of the plant's arm (its inertias,
+  damping, payloads
   and locked joints, the Panda's fingers included) without visual or collision elements:
   MuJoCo reads the dynamics from the inertials and needs no meshes;
 - fixed links are fused by MuJoCo's compiler, so the tool point is a site added to the
@@ -15,7 +16,8 @@ What is built (the choices are the plant's, documented in the "MuJoCo plant" con
 - joints keep the Robot's order (checked), armature and damping are set from the
   Robot's model; MuJoCo's friction loss is zero, since the Pinocchio plants model no
   Coulomb friction either (a URDF with ``<dynamics friction>`` > 0 raises an
-  :class:`~finemotion.UnmodelledFrictionWarning` at load), so every plant simulates the
+  [`UnmodelledFrictionWarning`][finemotion.UnmodelledFrictionWarning] at load), so every plant
+  simulates the
   same arm; joint limits are off unless ``joint_limits=True``, gravity is the model's;
 - torques go through ``qfrc_applied``, unclamped (URDF effort limits would clamp MuJoCo
   actuators only, and the plant has none: clamp in the controller if limits are wanted);
@@ -47,7 +49,7 @@ from finemotion.surfaces import CylinderSurface, PlaneSurface, SphereSurface, Su
 __all__ = ["MUJOCO_INTEGRATORS", "OBSTACLE_KINDS", "TOOL_RADIUS", "MujocoPlant"]
 
 MUJOCO_INTEGRATORS = ("rk4", "euler", "implicit", "implicitfast")
-"""MuJoCo's integrators, by the name :class:`MujocoPlant` accepts."""
+"""MuJoCo's integrators, by the name [`MujocoPlant`][finemotion.MujocoPlant] accepts."""
 
 _OBSTACLE_CLASSES = (PlaneSurface, SphereSurface, CylinderSurface)
 OBSTACLE_KINDS = tuple(c.__name__ for c in _OBSTACLE_CLASSES)
@@ -75,7 +77,7 @@ def _mujoco() -> Any:
 
 
 class MujocoPlant(Plant):
-    """The true arm simulated by MuJoCo, interchangeable with :class:`FreePlant`.
+    """The true arm simulated by MuJoCo, interchangeable with [`FreePlant`][finemotion.FreePlant].
 
     Sampled control (``simulate(..., control_period=...)`` with the ``"rk4"`` simulation
     integrator) hands each step ``dt`` to MuJoCo, which integrates it with its own
@@ -84,17 +86,20 @@ class MujocoPlant(Plant):
     own integrator steps MuJoCo's forward dynamics (``mj_forward``) instead.
 
     Args:
-        robot: the true arm; its URDF (through :meth:`Robot.to_urdf`) is what MuJoCo
+        robot: the true arm; its URDF (through [`Robot.to_urdf`][finemotion.Robot.to_urdf]) is
+            what MuJoCo
             loads.
         timestep: MuJoCo's step [s]; default the simulation's ``dt`` (one MuJoCo step per
             simulation step). It must divide ``dt``.
-        integrator: one of :data:`MUJOCO_INTEGRATORS`.
-        obstacle: the real object (a :class:`PlaneSurface`, :class:`SphereSurface` or
-            :class:`CylinderSurface`; the object is the side where the surface's value is
+        integrator: one of [`MUJOCO_INTEGRATORS`][finemotion.plants.MUJOCO_INTEGRATORS].
+        obstacle: the real object (a [`PlaneSurface`][finemotion.PlaneSurface],
+            [`SphereSurface`][finemotion.SphereSurface] or
+            [`CylinderSurface`][finemotion.CylinderSurface]; the object is the side where the
+            surface's value is
             negative), put into the world with contacts on; ``None`` for free space.
         joint_limits: enforce the URDF joint limits (MuJoCo's soft limits); the
             Pinocchio plants never do.
-        payload: bodies to attach (see :meth:`attach`).
+        payload: bodies to attach (see [`attach`][finemotion.MujocoPlant.attach]).
         external_force: an unmodelled force at the tool point ``f(t, x, xdot)`` [N],
             applied with ``mj_applyFT``. With MuJoCo's own stepping it is evaluated at the
             start of each step and held, as the torque is.
@@ -171,7 +176,8 @@ class MujocoPlant(Plant):
 
     @staticmethod
     def can_hold(surface: object) -> bool:
-        """Whether ``surface`` can be a MuJoCo obstacle (one of :data:`OBSTACLE_KINDS`)."""
+        """Whether ``surface`` can be a MuJoCo obstacle (one of
+        [`OBSTACLE_KINDS`][finemotion.plants.OBSTACLE_KINDS])."""
         return isinstance(surface, _OBSTACLE_CLASSES)
 
     # ------------------------------------------------------------------ building
@@ -328,11 +334,12 @@ class MujocoPlant(Plant):
         """Attach a rigid body with explicit inertia to the arm, keeping the state.
 
         The body is added to the MuJoCo model at ``payload.frame`` and the model is
-        recompiled, carrying ``q`` and ``v`` over. The Pinocchio arm (:attr:`robot`) is not
+        recompiled, carrying ``q`` and ``v`` over. The Pinocchio arm
+        ([`robot`][finemotion.Plant.robot]) is not
         changed: the payload is unknown to everything but the physics.
 
         Args:
-            payload: a :class:`Payload` (its inertia is expressed in its frame).
+            payload: a [`Payload`][finemotion.Payload] (its inertia is expressed in its frame).
 
         Raises:
             ConfigError: not a Payload, an unknown frame, a name already in the model.
@@ -576,7 +583,8 @@ def _z_to(direction: FloatArray) -> list[float]:
 
 
 def _obstacle_geom(mujoco: Any, surface: Surface) -> dict[str, Any]:
-    """The MuJoCo geom of the real object, shrunk by :data:`TOOL_RADIUS`."""
+    """The MuJoCo geom of the real object, shrunk by
+    [`TOOL_RADIUS`][finemotion.plants.mujoco.TOOL_RADIUS]."""
     r = TOOL_RADIUS
     if isinstance(surface, PlaneSurface):
         n = surface.normal
@@ -605,7 +613,8 @@ def _obstacle_geom(mujoco: Any, surface: Surface) -> dict[str, Any]:
 
 
 def _shrunk_radius(surface: SphereSurface | CylinderSurface, kind: str) -> float:
-    """The radius of the obstacle geom: the surface's less :data:`TOOL_RADIUS`."""
+    """The radius of the obstacle geom: the surface's less
+    [`TOOL_RADIUS`][finemotion.plants.mujoco.TOOL_RADIUS]."""
     if surface.radius <= TOOL_RADIUS:
         raise ConfigError(
             f"a {kind} obstacle needs a radius above {TOOL_RADIUS} m, got {surface.radius}",

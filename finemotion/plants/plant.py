@@ -40,8 +40,9 @@ class Plant(ABC):
     """The true arm: joint accelerations from joint torques, and steps under a held torque.
 
     A plant owns its robot (the truth, with its own ``pin.Model`` and ``pin.Data``),
-    separate from any controller's belief. Concrete plants give :meth:`acceleration`;
-    :meth:`advance` integrates it by RK4 unless a plant steps itself (MuJoCo).
+    separate from any controller's belief. Concrete plants give
+    [`acceleration`][finemotion.Plant.acceleration];
+    [`advance`][finemotion.Plant.advance] integrates it by RK4 unless a plant steps itself (MuJoCo).
     """
 
     multiplier_size: int = 0
@@ -70,7 +71,8 @@ class Plant(ABC):
     def contact_force(self) -> FloatArray:
         """The force the real object exerts on the tool, world frame, shape (3,) [N].
 
-        At the state of the last :meth:`acceleration` or :meth:`advance` call; zero for
+        At the state of the last [`acceleration`][finemotion.Plant.acceleration] or
+        [`advance`][finemotion.Plant.advance] call; zero for
         plants without an object.
         """
         return _NO_FORCE
@@ -79,7 +81,8 @@ class Plant(ABC):
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
     ) -> PlantStep:
         """The state after ``h`` seconds under the held torque ``tau``: one RK4 step of
-        :meth:`acceleration` (:func:`~finemotion.integration.rk4_step`), with the
+        [`acceleration`][finemotion.Plant.acceleration]
+        ([`rk4_step`][finemotion.integration.rk4_step]), with the
         multiplier and contact force at the step's start."""
         nq = self._nq
         a1, multiplier = self.acceleration(t, q, v, tau)

@@ -16,6 +16,8 @@ __all__ = ["BaumgarteStabilizer"]
 class BaumgarteStabilizer(Stabilizer):
     """``u_cs = -(a + b) phi_dot - a b phi``, so ``phi_dd + (a+b) phi_dot + a b phi = 0`` (eq. 28).
 
+    Theory: [the constraint stabilizers][the-constraint-stabilizers].
+
     Args:
         a: one closed-loop pole is ``-a``, > 0 [1/s].
         b: the other is ``-b``, > 0 [1/s].

@@ -17,6 +17,8 @@ __all__ = ["SampledSlidingModeStabilizer"]
 class SampledSlidingModeStabilizer(Stabilizer):
     """Sliding mode for sampled control: a period-matched layer and a disturbance estimate.
 
+    Theory: [the sampled-control stabilizer][the-sampled-control-stabilizer].
+
     Two changes to the paper's law (eq. 29) for a controller that runs every ``T``
     seconds behind a zero-order hold:
 

@@ -16,6 +16,8 @@ __all__ = ["SlidingModeStabilizer"]
 class SlidingModeStabilizer(Stabilizer):
     """``S_cs = phi_dot + nu phi``, ``u_cs = -a phi_dot - b sat(S_cs / boundary_layer)``.
 
+    Theory: [the constraint stabilizers][the-constraint-stabilizers].
+
     The paper's ``sgn`` is replaced by a saturation inside a boundary layer,
     which removes the chattering of the discontinuous law in continuous time.
 

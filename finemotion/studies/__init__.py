@@ -1,14 +1,15 @@
 """Studies: the one place that turns a description into runs, rows and reports.
 
-- :mod:`~finemotion.studies.schema`: the one schema of scenario and campaign files
-  (:func:`load_study`, :class:`Study`);
-- :mod:`~finemotion.studies.build`: the one factory, from a scenario to the arm, the true
+- [`schema`][finemotion.studies.schema]: the one schema of scenario and campaign files
+  ([`load_study`][finemotion.studies.load_study], [`Study`][finemotion.studies.Study]);
+- [`build`][finemotion.studies.build]: the one factory, from a scenario to the arm, the true
   arm, the task, the trajectory, the controllers and the plant;
-- :mod:`~finemotion.studies.runner`: the one runner (:func:`run_study`), whose rows carry
-  the one verdict, :meth:`SimulationResult.outcome <finemotion.SimulationResult.outcome>`;
-- :mod:`~finemotion.studies.executors`: the one executor layer (local pool, Dask);
-- :mod:`~finemotion.studies.journal`: the fingerprinted journal that lets a campaign resume;
-- :mod:`~finemotion.studies.report` and :mod:`~finemotion.studies.paper`: what ``finemotion
+- [`runner`][finemotion.studies.runner]: the one runner
+  ([`run_study`][finemotion.studies.run_study]), whose rows carry
+  the one verdict, [`SimulationResult.outcome`][finemotion.SimulationResult.outcome];
+- [`executors`][finemotion.studies.executors]: the one executor layer (local pool, Dask);
+- [`journal`][finemotion.studies.journal]: the fingerprinted journal that lets a campaign resume;
+- [`report`][finemotion.studies.report] and [`paper`][finemotion.studies.paper]: what ``finemotion
   run``, ``finemotion campaign`` and ``finemotion reproduce`` write.
 """
 

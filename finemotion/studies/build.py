@@ -1,8 +1,10 @@
 """The one factory of the study layer: a validated scenario into the objects of a run.
 
-:func:`build_setup` gives the nominal arm, the controllers' model, the true arm, the
+[`build_setup`][finemotion.studies.build_setup] gives the nominal arm, the controllers' model, the
+true arm, the
 object's surface, the task (the constraint on the growth surface), the planned desired
-trajectory, the start and the push; :func:`build_controller` and :func:`build_plant` give
+trajectory, the start and the push; [`build_controller`][finemotion.studies.build_controller] and
+[`build_plant`][finemotion.studies.build_plant] give
 the controller of a kind and the true plant. Nothing else in the package turns a
 description into these objects.
 """
@@ -545,7 +547,8 @@ _CONTROLLERS: dict[str, Callable[[Scenario, Setup], Controller]] = {
 
 
 def build_controller(kind: str, scenario: Scenario, setup: Setup) -> Controller:
-    """The controller ``kind`` (:data:`~finemotion.studies.CONTROLLER_KINDS`) of a scenario,
+    """The controller ``kind`` ([`CONTROLLER_KINDS`][finemotion.studies.CONTROLLER_KINDS]) of a
+    scenario,
     on the controllers' model.
 
     Raises:

@@ -1,12 +1,13 @@
 """The journal of a study's rows: appended as runs finish, reused only by the same question.
 
 ``rows.jsonl`` in the output folder starts with a header line holding the fingerprint of
-the study's resolved definition (:meth:`Study.fingerprint
-<finemotion.studies.Study.fingerprint>`: scenario, fixed and varied values, controllers,
+the study's resolved definition ([`Study.fingerprint`][finemotion.studies.Study.fingerprint]:
+scenario, fixed and varied values, controllers,
 seed, settle time, band, the URDF's digest, the package version). A rerun into the same
 folder resumes only when the fingerprints match; anything else (another study, the same
 study changed, a file without a header, a damaged line) is refused with
-:class:`~finemotion.JournalMismatchError`, which says how to start over. A last line cut
+[`JournalMismatchError`][finemotion.JournalMismatchError], which says how to start over. A last
+line cut
 by an interruption is removed before appending: its run simply runs again.
 """
 

@@ -1,6 +1,7 @@
 """The output folder of a command: checked before any work, written file by file.
 
-Every command that writes results checks its folder first (:func:`output_folder`): it
+Every command that writes results checks its folder first
+([`output_folder`][finemotion.studies.output_folder]): it
 must be a folder that exists or can be made, and that can be written to. Files are written
 as soon as they exist, each atomically (a temporary file renamed into place), so that a
 later failure loses nothing already computed and never leaves half a file. JSON is
@@ -80,7 +81,10 @@ def skip(name: str, why: str) -> None:
 
 
 def write_figure(folder: Path, name: str, draw: Callable[[Any], Any], *, dpi: int = 110) -> str:
-    """Draw a figure with ``draw(plt)`` (which returns the figure) and save it as ``name``."""
+    """Draw a figure with ``draw(plt)`` (which returns the figure) and save it as ``name``.
+
+    A figure without a layout engine of its own is laid out with ``tight_layout``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -90,7 +94,8 @@ def write_figure(folder: Path, name: str, draw: Callable[[Any], Any], *, dpi: in
     target = folder / name
     temporary = _temporary(target)
     try:
-        fig.tight_layout()
+        if fig.get_layout_engine() is None:
+            fig.tight_layout()
         fig.savefig(temporary, dpi=dpi, format="png")
         os.replace(temporary, target)
     except BaseException:

@@ -5,8 +5,8 @@ arm, the mirror at 1 mm, the controllers' model 10 % light, the tool starting 0.
 the choices the paper leaves open are written there). Its five controllers run under every
 one of its variants: the nominal conditions under continuous control, the same sampled at
 1 and 2 ms, and a sensitivity grid. This module only judges the paper's four claims from
-the rows (each row's verdict is :meth:`SimulationResult.outcome
-<finemotion.SimulationResult.outcome>`) and writes the report and the figures.
+the rows (each row's verdict is [`SimulationResult.outcome`][finemotion.SimulationResult.outcome])
+and writes the report and the figures.
 """
 
 from __future__ import annotations
@@ -223,15 +223,17 @@ def reproduce(
 
     Args:
         out: the output folder (checked before any run).
-        quick: the variants of :data:`QUICK_VARIANTS` instead of the whole grid.
+        quick: the variants of [`QUICK_VARIANTS`][finemotion.studies.paper.QUICK_VARIANTS] instead
+            of the whole grid.
         progress: show a progress bar.
         workers: processes (default: every core).
-        executor: where the runs execute (:func:`~finemotion.studies.open_executor`).
+        executor: where the runs execute ([`open_executor`][finemotion.studies.open_executor]).
         figures: write the PNG figures and the animation.
         plant: the true arm's physics, ``"pinocchio"`` or ``"mujoco"`` (on MuJoCo the
             mirror is a body, so the baselines' collisions meet a contact force).
         study: judge another study with the same controllers and main variants instead
-            (e.g. :func:`paper_study` with changes); ``quick`` and ``plant`` then do not
+            (e.g. [`paper_study`][finemotion.studies.paper_study] with changes); ``quick`` and
+            ``plant`` then do not
             apply.
 
     Returns:
@@ -391,10 +393,12 @@ def _report(result: StudyResult, summary: Mapping[str, Any], figures: Iterable[s
         )
     lines += ["", "## Success rates over the variants", "", *rates_lines(result)]
     lines += ["", "## Figures", ""]
-    lines += [f"![{name}]({name})" for name in figures if name.endswith(".png")]
+    captions = _captions(study)
+    for name in figures:
+        if name.endswith(".png"):
+            lines += [f"![{name}]({name})", "", f"*{captions[name]}*", ""]
     if "animation.html" in figures:
-        lines += ["", "The animation (fine motion, computed torque ghosted) is `animation.html`."]
-    lines.append("")
+        lines += ["The animation (fine motion, computed torque ghosted) is `animation.html`.", ""]
     return "\n".join(lines)
 
 
@@ -409,18 +413,29 @@ def _clearance_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
         "slotine_li": "Fig. 2a: Slotine-Li",
         "fine_motion_sliding": "Fig. 3: fine motion + sliding mode",
     }
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.6))
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.0), sharex=True, layout="constrained")
+    shown: dict[str, Any] = {}
     for ax, (name, title) in zip(axes, titles.items(), strict=True):
         plot.plot_clearance({name: runs[name]}, ax=ax)
         ax.set_title(title)
         ax.set_ylim(-5, 5)
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            shown.setdefault(label, handle)
+        ax.get_legend().remove()
+        if ax is not axes[-1]:
+            ax.set_xlabel("")
+    # One legend for the three panels, above them: the runs, then the mirror and the band.
+    order = [*titles, *(label for label in shown if label not in titles)]
+    fig.legend(
+        [shown[label] for label in order], order, loc="outside upper center", ncol=3, frameon=False
+    )
     return fig
 
 
 def _tracking_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
     from finemotion import plot
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = plt.subplots(figsize=(7.5, 3.6), layout="constrained")
     names = ("computed_torque", "slotine_li", "fine_motion_sliding", "fine_motion_baumgarte")
     plot.plot_tracking_error({k: runs[k] for k in names}, ax=ax)
     ax.set_title("tracking error along Z")
@@ -430,20 +445,21 @@ def _tracking_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
 def _torques_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
     from finemotion import plot
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
+    fig, axes = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True, layout="constrained")
     for ax, name, title in (
         (axes[0], "fine_motion_sliding", "Fig. 4: control input, continuous"),
         (axes[1], "fine_motion_sliding_1khz", "the same law sampled at 1 kHz"),
     ):
         plot.plot_torques({name: runs[name]}, ax=ax)
         ax.set_title(title)
+    axes[0].set_xlabel("")
     return fig
 
 
 def _joint_errors_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
     from finemotion import plot
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = plt.subplots(figsize=(7.5, 3.6), layout="constrained")
     plot.plot_joint_errors({"fine_motion_sliding": runs["fine_motion_sliding"]}, ax=ax)
     ax.set_title("Fig. 5: joint tracking errors")
     return fig
@@ -452,7 +468,7 @@ def _joint_errors_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
 def _sampled_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
     from finemotion import plot
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = plt.subplots(figsize=(7.5, 3.6), layout="constrained")
     names = (
         "fine_motion_sliding_1khz",
         "fine_motion_sampled_sliding_1khz",
@@ -460,7 +476,7 @@ def _sampled_figure(plt: Any, runs: Mapping[str, SimulationResult]) -> Any:
     )
     plot.plot_clearance({k: runs[k] for k in names}, ax=ax)
     ax.set_ylim(-0.5, 3.0)
-    ax.set_title("sampled control: the paper's sliding mode and the sampled-control stabilizer")
+    ax.set_title("sampled control")
     return fig
 
 
@@ -484,6 +500,33 @@ _FIGURES = (
     ),
 )
 """Each figure, the runs (labels of ``_KEPT``) it draws, and how."""
+
+
+def _captions(study: Study) -> dict[str, str]:
+    """The caption under each figure of the report."""
+    delta = 1e3 * study.scenario.clearance
+    return {
+        "clearance.png": "Clearance of the tool to the mirror [mm] against time [s] under the "
+        "nominal conditions (continuous control): computed torque (the paper's Fig. 1a), "
+        "Slotine-Li (Fig. 2a) and fine motion with the sliding-mode stabilizer (Fig. 3). The "
+        f"black line is the mirror, the grey band the growth surface ± {delta:g} mm; below "
+        "zero the tool is in the mirror.",
+        "tracking_z.png": "Tracking error of the tool point along Z [mm] against time [s] "
+        "under the nominal conditions.",
+        "torques.png": "Joint torques [N m] of fine motion with the sliding-mode stabilizer: "
+        "under continuous control (the paper's Fig. 4) and the same law sampled at 1 kHz; "
+        "joint 1 solid, joint 2 dashed.",
+        "joint_errors.png": "Joint tracking errors q - q_d [rad] of fine motion with the "
+        "sliding-mode stabilizer under the nominal conditions (the paper's Fig. 5); joint 1 "
+        "solid, joint 2 dashed.",
+        "sampled.png": "Clearance [mm] against time [s] under sampled control: the paper's "
+        "sliding mode sampled at 1 kHz, and the sampled-control stabilizer at 1 kHz and at "
+        f"2 ms; the grey band is the growth surface ± {delta:g} mm.",
+        "animation.png": "A frame of `animation.html` at t = 1.5 s, seen from the free-space "
+        "side of the mirror: fine motion (opaque) and computed torque (ghosted), with the "
+        "desired and executed tool paths.",
+    }
+
 
 _ANIMATED = ("fine_motion_sliding", "computed_torque")
 

@@ -1,7 +1,7 @@
 """The outputs of ``finemotion run`` and ``finemotion campaign``, from a study's rows.
 
 Every number comes from the rows, and every verdict is the row's (the one verdict of
-:meth:`SimulationResult.outcome <finemotion.SimulationResult.outcome>`). Files are
+[`SimulationResult.outcome`][finemotion.SimulationResult.outcome]). Files are
 written as they exist: ``summary.json`` and ``report.md`` first, then the figures and the
 animation, each skipped with one line when what it needs is missing.
 """
@@ -15,17 +15,19 @@ from typing import Any
 
 import numpy as np
 
-from finemotion.errors import FinemotionError
+from finemotion.errors import ConfigError, FinemotionError
 from finemotion.studies.outputs import skip, write_figure, write_json, write_text
 from finemotion.studies.runner import ROW_COLUMNS, StudyResult, wilson_interval
-from finemotion.studies.schema import Task
+from finemotion.studies.schema import Study, Task
 
 __all__ = [
     "CAMPAIGN_FORMATS",
     "fmt",
     "outcome_cell",
     "rates_lines",
+    "read_campaign_result",
     "write_campaign_outputs",
+    "write_campaign_report",
     "write_run_outputs",
 ]
 
@@ -143,7 +145,7 @@ def _clearance(plt: Any, result: StudyResult) -> Any:
         else f"{study.condition_name(condition)}/{name}": r
         for (condition, name), r in sorted(result.results.items())
     }
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = plt.subplots(figsize=(7.5, 3.6), layout="constrained")
     plot.plot_clearance(runs, ax=ax)
     ax.set_ylim(-3 * 1e3 * delta - 1, 6 * 1e3 * delta + 1)
     ax.set_title(study.name)
@@ -173,7 +175,13 @@ def _run_report(result: StudyResult, figures: Iterable[str]) -> str:
     lines += _hardware_lines(result)
     lines += ["", "## Success rates", "", *rates_lines(result), ""]
     lines += gains_lines(result)
-    lines += [*[f"![{f}]({f})" for f in figures], ""]
+    captions = {
+        "clearance.png": "Clearance of the tool to the object [mm] against time [s], every "
+        "run: the black line is the object's surface, the grey band the growth surface ± "
+        f"{1e3 * study.scenario.clearance:g} mm; below zero the tool is in the object.",
+    }
+    for name in figures:
+        lines += [f"![{name}]({name})", "", f"*{captions[name]}*", ""]
     return "\n".join(lines)
 
 
@@ -200,7 +208,7 @@ def _hardware_lines(result: StudyResult) -> list[str]:
 
 def gains_lines(result: StudyResult) -> list[str]:
     """The gains each controller ran with in the first condition, and which were designed
-    from the model (:func:`~finemotion.design_gains`); nothing when no result was kept."""
+    from the model ([`design_gains`][finemotion.design_gains]); nothing when no result was kept."""
     first = {name: r for (condition, name), r in sorted(result.results.items()) if condition == 0}
     if not first:
         return []
@@ -267,38 +275,125 @@ def write_campaign_outputs(
         table.to_parquet(path, index=False)
     else:
         table.to_csv(path, index=False)
-    written = [path]
+    return [path, *write_campaign_report(result, folder, table=path.name, figures=figures)]
+
+
+def write_campaign_report(
+    result: StudyResult, folder: Path, *, table: str = "results.parquet", figures: bool = True
+) -> list[Path]:
+    """A campaign's ``report.md`` and its figures, from its rows alone.
+
+    What [`write_campaign_outputs`][finemotion.studies.write_campaign_outputs] writes after
+    the table. Given the rows a campaign stored
+    ([`read_campaign_result`][finemotion.studies.report.read_campaign_result]), it rewrites
+    that campaign's report and figures without running anything again.
+
+    Args:
+        result: the campaign's rows.
+        folder: where to write.
+        table: the name of the table file the report points to.
+        figures: also write the figures (``success_rates.png``, ``band_error.png``, and
+            ``sweeps.png`` for a campaign of tasks or ``outcomes.png`` for one that varies
+            numbers); the report shows each with its caption.
+
+    Returns:
+        The paths written.
+    """
     report = folder / "report.md"
     names: list[str] = []
-    written.append(write_text(report, _campaign_report(result, path.name, names)))
+    written = [write_text(report, _campaign_report(result, table, names))]
     if figures:
-        from finemotion import plot
-
-        for name, draw in (
-            ("success_rates.png", plot.plot_success_rates),
-            ("band_error.png", plot.plot_band_error_histogram),
-        ):
-
-            def figure(plt: Any, draw: Any = draw) -> Any:
-                fig, ax = plt.subplots(figsize=(7, 3.6))
-                draw(result, ax=ax)
-                return fig
-
-            names.append(write_figure(folder, name, figure))
-        if result.study.tasks:
-            names.append(
-                write_figure(folder, "sweeps.png", lambda _: plot.plot_task_sweeps(result), dpi=80)
-            )
-        parameters = [] if result.study.tasks else _numeric_parameters(result)
-        if parameters:
-            names.append(
-                write_figure(
-                    folder, "outcomes.png", lambda _: plot.plot_outcomes(result, parameters), dpi=80
-                )
-            )
+        for name, draw in _campaign_figures(result):
+            names.append(write_figure(folder, name, draw))
         written += [folder / n for n in names]
-        write_text(report, _campaign_report(result, path.name, names))
+        write_text(report, _campaign_report(result, table, names))
     return written
+
+
+def read_campaign_result(folder: Path, study: Study) -> StudyResult:
+    """The rows a campaign of ``study`` stored in ``folder`` (``results.parquet``, else
+    ``results.csv``), as its [`StudyResult`][finemotion.studies.StudyResult]; what was not
+    measured is ``None``, as in fresh rows.
+
+    Raises:
+        ConfigError: no table in ``folder``, or one whose runs are not ``study``'s.
+    """
+    import pandas as pd
+
+    for name, read in (("results.parquet", pd.read_parquet), ("results.csv", pd.read_csv)):
+        if (folder / name).is_file():
+            frame = read(folder / name)
+            break
+    else:
+        raise ConfigError(
+            f"{str(folder)!r} holds no results.parquet or results.csv to report from",
+            name="folder",
+            value=str(folder),
+        )
+    found = list(zip(frame["condition"].astype(int), frame["controller"].astype(str), strict=True))
+    wanted = [(r.condition, r.controller) for r in study.runs()]
+    if found != wanted:
+        raise ConfigError(
+            f"the table in {str(folder)!r} has {len(found)} runs that are not the "
+            f"{len(wanted)} runs of campaign {study.name!r} (its conditions x controllers, "
+            "in order): report it with the campaign that wrote it",
+            name="study",
+            value=study.name,
+        )
+    rows = [
+        {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
+        for r in frame.to_dict("records")
+    ]
+    return StudyResult(study=study, rows=rows)
+
+
+def _campaign_figures(result: StudyResult) -> list[tuple[str, Any]]:
+    """Each figure of a campaign's report: its file name and how it is drawn."""
+    from finemotion import plot
+
+    names = list(result.study.controllers)
+
+    def success_rates(plt: Any) -> Any:
+        fig, ax = plt.subplots(figsize=(7.5, 1.2 + 0.4 * len(names)), layout="constrained")
+        plot.plot_success_rates(result, ax=ax)
+        return fig
+
+    def band_error(plt: Any) -> Any:
+        fig, ax = plt.subplots(figsize=(7.5, 3.6), layout="constrained")
+        plot.plot_band_error_histogram(result, ax=ax)
+        return fig
+
+    out: list[tuple[str, Any]] = [
+        ("success_rates.png", success_rates),
+        ("band_error.png", band_error),
+    ]
+    if result.study.tasks:
+        out.append(("sweeps.png", lambda _: plot.plot_task_sweeps(result)))
+    parameters = [] if result.study.tasks else _numeric_parameters(result)
+    if parameters:
+        out.append(("outcomes.png", lambda _: plot.plot_outcomes(result, parameters)))
+    return out
+
+
+def _campaign_captions(result: StudyResult) -> dict[str, str]:
+    """The caption under each figure of a campaign's report."""
+    c = result.study
+    return {
+        "success_rates.png": f"Success rate of each controller over the {c.samples} conditions "
+        "[%]; the error bars are 95 % Wilson intervals.",
+        "band_error.png": f"Band error after {c.settle_time:g} s of every run [mm], one "
+        f"histogram per controller (log-spaced bins); the dashed line is the band's "
+        f"half-width, {1e3 * c.band:g} mm. A run that touched the object fails whatever its "
+        "band error.",
+        "outcomes.png": "Success rate [%] against each varied parameter: one drawn from a "
+        "range in six equal-width bins (at their centres), one drawn from a few values at "
+        "each value. The controllers' points sit side by side at each position, with their "
+        "95 % Wilson intervals as faint bars.",
+        "sweeps.png": "Success rate [%] at each level of each task's sweep: one row per swept "
+        "key, one panel per task that sweeps it (titled by the words of the task's name that "
+        "set it apart in its row), the levels evenly spaced. The controllers' points sit side "
+        "by side at each level, with their 95 % Wilson intervals as faint bars.",
+    }
 
 
 def _numeric_parameters(result: StudyResult) -> list[str]:
@@ -328,8 +423,9 @@ def _campaign_report(result: StudyResult, table_name: str, figures: Sequence[str
         lines += ["", "## Success rates", "", *rates_lines(result)]
         lines += _breakdowns(result)
     lines += ["", f"The table, one row per condition x controller: `{table_name}`.", ""]
-    lines += [f"![{name}]({name})" for name in figures]
-    lines.append("")
+    captions = _campaign_captions(result)
+    for name in figures:
+        lines += [f"![{name}]({name})", "", f"*{captions[name]}*", ""]
     return "\n".join(lines)
 
 
@@ -347,7 +443,8 @@ TOLERATED = 0.8
 
 
 def tolerated_levels(table: Any, controller: str, key: str) -> list[float]:
-    """The levels of ``key`` at which ``controller`` succeeds in at least :data:`TOLERATED`
+    """The levels of ``key`` at which ``controller`` succeeds in at least
+    [`TOLERATED`][finemotion.studies.report.TOLERATED]
     of the rows of ``table`` (one task's), in increasing order."""
     mine = table[table["controller"] == controller]
     return [

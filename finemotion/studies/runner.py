@@ -1,15 +1,19 @@
-"""The one runner of the study layer: every run of every command goes through :func:`run_study`.
+"""The one runner of the study layer: every run of every command goes through
+[`run_study`][finemotion.studies.run_study].
 
-A study's runs (:meth:`Study.runs <finemotion.studies.Study.runs>`) are plain data; a
-worker parses, builds (:mod:`finemotion.studies.build`) and simulates each one and turns
-its :class:`~finemotion.SimulationResult` into a row through the one verdict,
-:meth:`SimulationResult.outcome <finemotion.SimulationResult.outcome>`. A run that cannot
+A study's runs ([`Study.runs`][finemotion.studies.Study.runs]) are plain data; a
+worker parses, builds ([`finemotion.studies.build`][finemotion.studies.build]) and simulates each
+one and turns
+its [`SimulationResult`][finemotion.SimulationResult] into a row through the one verdict,
+[`SimulationResult.outcome`][finemotion.SimulationResult.outcome]. A run that cannot
 be built, or whose controller raises, is a row with status ``"error"``; a run that
 diverges is a row with its status. A condition's controllers run together, one future per
 condition. With an output folder the rows are journaled as they arrive
-(:mod:`finemotion.studies.journal`), and a rerun of the same study resumes. Runs the
-executor loses (a worker died, the cluster went away) are never rows: :func:`run_study`
-raises :class:`~finemotion.ExecutorError` once the rest is done.
+([`finemotion.studies.journal`][finemotion.studies.journal]), and a rerun of the same study
+resumes. Runs the
+executor loses (a worker died, the cluster went away) are never rows:
+[`run_study`][finemotion.studies.run_study]
+raises [`ExecutorError`][finemotion.ExecutorError] once the rest is done.
 """
 
 from __future__ import annotations
@@ -156,7 +160,8 @@ def run_one(study: Study, controller: str, condition: int | str = 0) -> Simulati
 
     Raises:
         ConfigError: an unknown controller or condition (the options listed).
-        FinemotionError: the run cannot be built (unlike :func:`run_study`, which makes it
+        FinemotionError: the run cannot be built (unlike
+            [`run_study`][finemotion.studies.run_study], which makes it
             an ``"error"`` row).
     """
     if controller not in study.controllers:
@@ -208,7 +213,8 @@ def _simulate(scenario: Scenario, kind: str) -> SimulationResult:
 def execute_batch(
     runs: Sequence[Run], keep: Sequence[bool] | None = None
 ) -> list[tuple[dict[str, Any], SimulationResult | None]]:
-    """:func:`execute` on each of ``runs``, in order (one condition's controllers); ``keep``
+    """[`execute`][finemotion.studies.execute] on each of ``runs``, in order (one condition's
+    controllers); ``keep``
     says, run by run, whether to return its result."""
     flags = [False] * len(runs) if keep is None else list(keep)
     return [execute(run, keep_result=k) for run, k in zip(runs, flags, strict=True)]
@@ -231,9 +237,11 @@ class StudyResult:
 
     Attributes:
         study: the study that was run.
-        rows: plain dicts, in (condition, controller) order (:data:`ROW_COLUMNS`, then the
+        rows: plain dicts, in (condition, controller) order
+            ([`ROW_COLUMNS`][finemotion.studies.ROW_COLUMNS], then the
             condition's drawn values).
-        results: (condition, controller) -> the run's :class:`SimulationResult`, for the
+        results: (condition, controller) -> the run's
+            [`SimulationResult`][finemotion.SimulationResult], for the
             runs computed in this call with ``keep_results=True``.
         elapsed_s: wall time of this call [s] (not part of the rows).
     """
@@ -260,7 +268,8 @@ class StudyResult:
         )
 
     def result(self, controller: str, condition: int | str = 0) -> SimulationResult:
-        """The :class:`SimulationResult` of a run kept by ``keep_results=True``.
+        """The [`SimulationResult`][finemotion.SimulationResult] of a run kept by
+        ``keep_results=True``.
 
         Raises:
             ConfigError: the run's result was not kept (or the run could not be built).
@@ -302,7 +311,7 @@ class StudyResult:
         return out
 
     def success_rates(self) -> Any:
-        """:meth:`rates` as a pandas DataFrame."""
+        """[`rates`][finemotion.studies.StudyResult.rates] as a pandas DataFrame."""
         import pandas as pd
 
         return pd.DataFrame(self.rates())
@@ -334,23 +343,33 @@ def run_study(
     Args:
         study: what to run.
         executor: ``"local"``, ``"serial"``, ``"dask"``, a Dask address, or any
-            ``concurrent.futures.Executor`` (:mod:`finemotion.studies.executors`).
+            ``concurrent.futures.Executor``
+            ([`finemotion.studies.executors`][finemotion.studies.executors]).
         max_workers: processes for ``"local"`` and ``"dask"`` (default: every core).
         progress: show a progress bar.
         out: a folder to journal the rows in (``rows.jsonl``) as they arrive; rows already
             there for this same study (its fingerprint) are not run again.
         restart: discard the folder's journal first.
-        keep_results: also return each run's :class:`SimulationResult`, or those of the
+        keep_results: also return each run's [`SimulationResult`][finemotion.SimulationResult], or
+            those of the
             runs a predicate ``run -> bool`` picks (results cross processes: for a few
             runs, not for campaigns).
 
     Returns:
-        A :class:`StudyResult`, rows in (condition, controller) order.
+        A [`StudyResult`][finemotion.studies.StudyResult], rows in (condition, controller) order.
 
     Raises:
         JournalMismatchError: ``out`` holds the rows of another question.
         ExecutorError: the executor lost runs; the rows it finished are journaled.
         ConfigError: a bad executor, worker count or output folder, before any run.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> study = fm.studies.load_study("paper_mirror")
+        >>> result = fm.studies.run_study(study, executor="serial", progress=False)
+        >>> rates = result.success_rates()
+        >>> dict(zip(rates.controller, rates.successes.tolist()))
+        {'fine_motion': 1, 'slotine_li': 0, 'computed_torque': 0}
     """
     from finemotion import __version__
 

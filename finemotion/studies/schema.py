@@ -11,9 +11,10 @@ conditions to run them under:
   to it (``[set]``) and draws ``samples`` conditions from distributions (``[vary]``), each
   from ``numpy.random.default_rng([seed, index])``.
 
-Both are parsed here into a :class:`Study`; every key is checked, and an unknown key, a
+Both are parsed here into a [`Study`][finemotion.studies.Study]; every key is checked, and an
+unknown key, a
 wrong type, a missing field, an impossible value or a file that is not UTF-8 TOML raises a
-:class:`~finemotion.ConfigError` naming the key, the value and what is allowed, before
+[`ConfigError`][finemotion.ConfigError] naming the key, the value and what is allowed, before
 anything is built or run.
 """
 
@@ -568,7 +569,7 @@ def apply_changes(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[s
     """``base`` (a raw scenario mapping) with dotted-key changes applied, in a copy.
 
     ``"section.key"`` sets a key of a section, ``"key"`` a top-level key; the derived
-    :data:`PUSH_KEYS` set ``truth.push`` and ``truth.push_end``.
+    [`PUSH_KEYS`][finemotion.studies.PUSH_KEYS] set ``truth.push`` and ``truth.push_end``.
     """
     scenario = copy.deepcopy(dict(base))
     for key, value in changes.items():
@@ -738,7 +739,7 @@ class Run:
         condition: the condition's index.
         variant: the condition's name (scenario variants), or ``None``.
         controller: the run's name in the study.
-        kind: the controller kind (:data:`CONTROLLER_KINDS`).
+        kind: the controller kind ([`CONTROLLER_KINDS`][finemotion.studies.CONTROLLER_KINDS]).
         base: the study's scenario mapping (shared by its runs, never changed).
         changes: the controller's and the condition's dotted changes to it.
         source: the file relative paths resolve from.
@@ -787,7 +788,8 @@ class Task:
 class Study:
     """A validated study: one scenario, its controllers and the conditions to run them under.
 
-    Build one with :func:`load_study` or :func:`parse_study`.
+    Build one with [`load_study`][finemotion.studies.load_study] or
+    [`parse_study`][finemotion.studies.parse_study].
 
     Attributes:
         name: the study's name (a valid folder name: no separator, no ``..``).
@@ -836,7 +838,8 @@ class Study:
         """The same campaign with another number of conditions (the first ones are equal).
 
         Raises:
-            ConfigError: not an integer in 1..:data:`MAX_SAMPLES`, or a study whose
+            ConfigError: not an integer in
+                1..[`MAX_SAMPLES`][finemotion.studies.schema.MAX_SAMPLES], or a study whose
                 conditions are not drawn.
         """
         if not (_integer(samples) and 1 <= samples <= MAX_SAMPLES):
@@ -908,7 +911,8 @@ class Study:
 
     def condition(self, index: int) -> dict[str, Any]:
         """The changes of condition ``index``: its drawn values, or its variant's changes
-        (with tasks, ``index`` is the condition number: :meth:`conditions`)."""
+        (with tasks, ``index`` is the condition number:
+        [`conditions`][finemotion.studies.Study.conditions])."""
         if self.tasks:
             task = self.task(index)
             if task is None:
@@ -964,7 +968,7 @@ class Study:
         Raises:
             ConfigError: a ``[set]``, ``[vary]`` or ``[variants]`` change, or a
                 controller's ``set``, that makes an invalid scenario, or sizes that do not
-                fit the arm (:func:`~finemotion.studies.build.check_against_robot`).
+                fit the arm ([`check_against_robot`][finemotion.studies.build.check_against_robot]).
             ModelLoadError: the arm cannot be loaded.
         """
         indices = list(range(len(self.variants))) if self.variants else [0]
@@ -1020,7 +1024,8 @@ class Study:
         }
 
     def fingerprint(self, version: str) -> str:
-        """The SHA-256 of :meth:`definition` and the package ``version``."""
+        """The SHA-256 of [`definition`][finemotion.studies.Study.definition] and the package
+        ``version``."""
         text = json.dumps({"definition": self.definition(), "finemotion": version}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -1314,11 +1319,18 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 
 def load_study(path: str | os.PathLike[str]) -> Study:
-    """Read and validate a study file, or a shipped study by name (:func:`list_studies`).
+    """Read and validate a study file, or a shipped study by name
+    ([`list_studies`][finemotion.studies.list_studies]).
 
     Raises:
         ConfigError: the file is missing, not UTF-8 TOML, or not a valid study; a name
             that is neither a file nor a shipped study lists the shipped ones.
+
+    Examples:
+        >>> import finemotion as fm
+        >>> study = fm.studies.load_study("paper_mirror")    # a shipped scenario, or a file's path
+        >>> list(study.controllers)
+        ['fine_motion', 'slotine_li', 'computed_torque']
     """
     shipped = list_studies()
     text = os.fspath(path)

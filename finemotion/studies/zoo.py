@@ -4,11 +4,11 @@ Every fixed-base arm that example-robot-data ships, plus finemotion's own awkwar
 runs the same task: the tool 2 mm above a horizontal table, a 12 cm slide at 0.08 m/s,
 the controllers' model 10 % light on every mass and inertia, an unknown 0.3 kg payload on
 the true arm's tool, sampled control at 1 kHz for 1.5 s. The gains are designed
-(:func:`~finemotion.design_gains`). The tests run :func:`run_zoo` and the docs' "Arm zoo"
-page is :func:`zoo_table` of the same rows.
+([`design_gains`][finemotion.design_gains]). The tests run `run_zoo` and the docs' "Arm zoo"
+page is `zoo_table` of the same rows.
 
 The slide is centred half the arm's reach in front of its first joint, at that joint's
-height (:func:`~finemotion.trajectory._reach.point_in_front`), across the arm
+height (`point_in_front`), across the arm
 (perpendicular to the base-to-tool direction); the table is 2 mm below it and the planner
 starts from the arm's reference posture.
 """
@@ -184,7 +184,7 @@ def zoo_toml(
     task: Mapping[str, float] = ZOO_TASK,
     variants: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> str:
-    """:func:`zoo_scenario` as the text of a scenario file (``finemotion run`` reads it)."""
+    """`zoo_scenario` as the text of a scenario file (``finemotion run`` reads it)."""
 
     def value(v: Any) -> str:
         if isinstance(v, bool):
@@ -240,7 +240,7 @@ def run_zoo(
     """Run the standard task on every arm; one row per (arm, controller) or, with
     ``variants``, per (arm, variant) of the fine-motion controller.
 
-    Each row is the study layer's row (:data:`~finemotion.studies.ROW_COLUMNS`) plus
+    Each row is the study layer's row ([`ROW_COLUMNS`][finemotion.studies.ROW_COLUMNS]) plus
     ``arm``, ``nv`` and the designed ``Kd`` range.
     """
     from finemotion.studies.executors import open_executor
@@ -255,7 +255,7 @@ def run_zoo(
 def _arm_rows(
     arm: ZooArm, task: Mapping[str, float], variants: Mapping[str, Any] | None, pool: Any
 ) -> list[dict[str, Any]]:
-    """One arm's rows (see :func:`run_zoo`), its runs on ``pool``."""
+    """One arm's rows (see `run_zoo`), its runs on ``pool``."""
     from finemotion.controllers.design import design_gains
     from finemotion.studies.build import build_setup
     from finemotion.studies.runner import run_study

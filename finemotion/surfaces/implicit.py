@@ -30,9 +30,11 @@ class ImplicitSurface(Surface):
     """Any C^2 scalar function ``Theta(x)``: positive in free space, zero on the object.
 
     Missing derivatives are computed by central differences (steps
-    :data:`GRADIENT_STEP`, :data:`HESSIAN_STEP`, :data:`HESSIAN_STEP_FROM_GRADIENT`),
-    and a :class:`~finemotion.NumericalDerivativeWarning` says so once, when the
-    surface is made. :meth:`clearance` is first order: ``Theta / |grad Theta|``.
+    `GRADIENT_STEP`, `HESSIAN_STEP`, `HESSIAN_STEP_FROM_GRADIENT`),
+    and a [`NumericalDerivativeWarning`][finemotion.NumericalDerivativeWarning] says so once, when
+    the
+    surface is made. [`clearance`][finemotion.Surface.clearance] is first order: ``Theta / |grad
+    Theta|``.
 
     Args:
         fn: ``Theta(x)`` for ``x`` of shape (3,), returning a float.

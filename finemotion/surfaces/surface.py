@@ -21,7 +21,8 @@ class Surface(ABC):
     ``m = 3``: a point). The growth surface at clearance ``delta`` is
     ``Theta(x) = delta``.
 
-    Subclasses implement :meth:`evaluate`, which returns the value, gradient and
+    Subclasses implement [`evaluate`][finemotion.Surface.evaluate], which returns the value,
+    gradient and
     Hessians together; the public methods check ``x`` and split the result.
     """
 
@@ -34,7 +35,7 @@ class Surface(ABC):
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Value (m,), gradient (m, 3) and Hessians (m, 3, 3) at ``x`` (no argument checks).
 
-        This is the hot-path entry used by :class:`~finemotion.Constraint`.
+        This is the hot-path entry used by [`Constraint`][finemotion.Constraint].
         """
 
     def evaluate_rate(

@@ -18,7 +18,8 @@ class WaveSurface(Surface):
     """``Theta(x) = z - (height + A sin(kx x) cos(ky y))``, with ``k = 2 pi / wavelength``.
 
     Free space is above the panel (``Theta > 0``). Value, gradient and Hessian are
-    analytic; :meth:`clearance` is first order, ``Theta / |grad Theta|`` (the panel is
+    analytic; [`clearance`][finemotion.Surface.clearance] is first order, ``Theta / |grad Theta|``
+    (the panel is
     not a signed-distance function).
 
     Args:

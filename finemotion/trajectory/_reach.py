@@ -14,14 +14,14 @@ __all__ = ["point_in_front"]
 def point_in_front(robot: Robot, fraction: float = 0.5) -> FloatArray:
     """A point ``fraction`` of the arm's reach in front of its base, shape (3,) [m].
 
-    The reach is the radius of :meth:`ToolKinematics.reach
-    <finemotion.kinematics.ToolKinematics.reach>`, the sum of the joint-to-joint
+    The reach is the radius of [`ToolKinematics.reach`][finemotion.ToolKinematics.reach], the sum
+    of the joint-to-joint
     distances from the first joint's origin (an upper bound: a real arm reaches 75 to
     95 % of it). "In front" is the horizontal direction (perpendicular to gravity) from
     the first joint's origin to the tool point at the robot's reference posture, or the
     base's +x axis when the tool is straight above or below that origin. The point lies
     at the height of the first joint's origin, so a table through it (a
-    :class:`~finemotion.PlaneSurface` with the upward normal) is a slide at ``fraction``
+    [`PlaneSurface`][finemotion.PlaneSurface] with the upward normal) is a slide at ``fraction``
     of the reach.
 
     Args:

@@ -141,9 +141,9 @@ class SampledJointTrajectory(JointTrajectory):
         robot: the robot.
         times: strictly increasing sample times, shape (T,), T >= 6 [s].
         positions: joint positions at those times, shape (T, nq).
-        end_time: the trajectory's :attr:`duration` when the samples go beyond it
+        end_time: the trajectory's `duration` when the samples go beyond it
             (default: the last sample time).
-        task: the constraint the samples lie on (:func:`~finemotion.plan_on_surface`
+        task: the constraint the samples lie on ([`plan_on_surface`][finemotion.plan_on_surface]
             sets it), so that a simulation of any controller tracking this trajectory is
             measured against that growth surface.
     """

@@ -5,12 +5,14 @@ wave), travelled with a time law ``s(t)``:
 ``xdot = c' sd``, ``xdd = c'' sd^2 + c' sdd``, ``xddd = c''' sd^3 + 3 c'' sd sdd + c' sddd``.
 The builders put the curve on the growth surface ``Theta(x) = delta`` of a surface:
 
-- :func:`slide_on_plane`: a straight slide (the paper's 0.16 m/s slide);
-- :func:`raster_on_plane`: a lawnmower scan of a plane patch, rest-to-rest per leg;
-- :func:`arc_on_sphere`: a great-circle arc;
-- :func:`helix_on_cylinder`: a helix;
-- :func:`slide_on_wave`: a horizontal slide lifted onto a wavy panel;
-- :func:`projected_path`: any user function ``x(t)``, projected onto the growth surface.
+- [`slide_on_plane`][finemotion.slide_on_plane]: a straight slide (the paper's 0.16 m/s slide);
+- [`raster_on_plane`][finemotion.raster_on_plane]: a lawnmower scan of a plane patch, rest-to-rest
+per leg;
+- [`arc_on_sphere`][finemotion.arc_on_sphere]: a great-circle arc;
+- [`helix_on_cylinder`][finemotion.helix_on_cylinder]: a helix;
+- [`slide_on_wave`][finemotion.slide_on_wave]: a horizontal slide lifted onto a wavy panel;
+- [`projected_path`][finemotion.projected_path]: any user function ``x(t)``, projected onto the
+growth surface.
 """
 
 from __future__ import annotations
@@ -468,7 +470,7 @@ class FunctionPath(CartesianPath):
 
     Derivatives of the projected path are central differences in time (step
     ``time_step``; 5-point stencils for the velocity and acceleration, 4-point for the
-    jerk); a :class:`~finemotion.NumericalDerivativeWarning` says so once.
+    jerk); a [`NumericalDerivativeWarning`][finemotion.NumericalDerivativeWarning] says so once.
 
     Args:
         fn: ``x(t)``, returning shape (3,) [m].
@@ -526,7 +528,8 @@ def projected_path(
     duration: float | None = None,
     time_step: float = 1e-3,
 ) -> FunctionPath:
-    """Any user path ``x(t)`` projected onto the growth surface; see :class:`FunctionPath`."""
+    """Any user path ``x(t)`` projected onto the growth surface; see
+    [`FunctionPath`][finemotion.FunctionPath]."""
     return FunctionPath(fn, surface, clearance, duration=duration, time_step=time_step)
 
 

@@ -23,8 +23,9 @@ __all__ = ["MAX_PLAN_SAMPLES", "plan_on_surface"]
 _PAD = 3
 
 MAX_PLAN_SAMPLES = 1_000_000
-"""The most samples :func:`plan_on_surface` plans (``duration / sample_period``): beyond,
-a :class:`~finemotion.ConfigError` is raised before any work (1000 s of path at 1 ms)."""
+"""The most samples [`plan_on_surface`][finemotion.plan_on_surface] plans (``duration /
+sample_period``): beyond,
+a [`ConfigError`][finemotion.ConfigError] is raised before any work (1000 s of path at 1 ms)."""
 
 UNREACHABLE_RESIDUAL = 1e-4
 """A failed solve leaving more than this Cartesian error [m] from every start is reported
@@ -74,12 +75,14 @@ def plan_on_surface(
     posture_gain (posture - q)``, warm-started from the previous sample, and then
     correct the small remaining Cartesian error with ``J^+ e`` steps until it stops
     decreasing. The samples thus lie on one smooth curve, which
-    :class:`SampledJointTrajectory` (a quintic spline) joins, so ``v_d``, ``a_d`` and
+    [`SampledJointTrajectory`][finemotion.SampledJointTrajectory] (a quintic spline) joins, so
+    ``v_d``, ``a_d`` and
     the jerk are consistent derivatives; on the samples ``|phi(q_d)| <= 1e-9`` m and
     ``v_d = Q(q_d) v1d``. Three samples on either side of ``[0, duration]`` (the path
     evaluated there: at rest before the start for the builders' time laws) keep the
     spline's end conditions outside the trajectory. If the constraint has no partition
-    yet, it is chosen here over the samples (:meth:`Constraint.choose_partition`). The
+    yet, it is chosen here over the samples
+    ([`Constraint.choose_partition`][finemotion.Constraint.choose_partition]). The
     trajectory remembers ``constraint`` as its ``task``, so that every simulation tracking
     it, a baseline's too, is measured against this growth surface.
 
@@ -112,6 +115,18 @@ def plan_on_surface(
             start'``, ``'singular'``, ``'joint limit'`` with the joint, its value and
             limits, or ``'no convergence'``).
         ConfigError: a path sample off the growth surface, bad arguments.
+
+    Examples:
+        >>> import numpy as np
+        >>> import finemotion as fm
+        >>> arm = fm.paper_arm()
+        >>> mirror = fm.PlaneSurface(point=[1.2, 0, 0], normal=[-1, 0, 0])
+        >>> task = fm.Constraint(arm, mirror, clearance=0.001)
+        >>> path = fm.slide_on_plane(mirror, 0.001, [1.199, 0, -0.2], [0, 0, 1], speed=0.16,
+        ...                          ramp_time=0.5)
+        >>> desired = fm.plan_on_surface(task, path, duration=1.0, q_guess=[-0.88, 1.67])
+        >>> bool(max(abs(task.phi(q)[0]) for q in desired.sample(np.linspace(0, 1, 11)).q) < 1e-12)
+        True
     """
     robot = constraint.robot
     duration = check.positive(duration, "duration")
@@ -355,7 +370,7 @@ class _Solver:
 
     def first_posture(self, guess: FloatArray, x_target: FloatArray, starts: int) -> FloatArray:
         """The first sample: from ``guess``, then from ``starts`` spread starts (see
-        :func:`plan_on_surface`), within the joint limits.
+        [`plan_on_surface`][finemotion.plan_on_surface]), within the joint limits.
 
         Raises:
             IKError: no start converges within the limits; the reason says why.
@@ -384,7 +399,7 @@ class _Solver:
 
     def _first_failure(self, attempts: list[_Attempt], x_target: FloatArray) -> IKError:
         """Why no start of the first solve (``attempts[0]``: the guess) was kept, as an
-        :class:`IKError`."""
+        [`IKError`][finemotion.IKError]."""
         guess = attempts[0].start
         origin, reach = self.kinematics.reach()
         distance = float(np.linalg.norm(x_target - origin))
