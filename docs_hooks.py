@@ -28,6 +28,7 @@ from mkdocs.structure.files import File, Files
 REPORT_FILES = {".md", ".png"}
 _INLINE = re.compile(r'<span class="arithmatex">\\\((.+?)\\\)</span>', re.S)
 _BLOCK = re.compile(r'<div class="arithmatex">\\\[(.+?)\\\]</div>', re.S)
+_HAT = "<mo>&#x0005E;</mo></mover>"
 _report_dir: tempfile.TemporaryDirectory[str] | None = None
 
 
@@ -60,9 +61,12 @@ def on_files(files: Files, config: Any) -> Files:
 def _mathml(latex: str, display: str) -> str:
     source = html.unescape(latex).strip()
     try:
-        return str(latex2mathml.converter.convert(source, display=display))
+        mathml = str(latex2mathml.converter.convert(source, display=display))
     except Exception as e:  # latex2mathml raises many types; each is a bad formula
         raise PluginError(f"the formula {source!r} does not convert to MathML: {e}") from e
+    # latex2mathml writes \hat as a stretchy "^", which Chromium draws as a wide chevron
+    # floating above the letter; the modifier circumflex, unstretched, sits on it.
+    return mathml.replace(_HAT, '<mo stretchy="false">&#x002C6;</mo></mover>')
 
 
 def on_page_content(page_html: str, page: Any, **_: Any) -> str:

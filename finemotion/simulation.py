@@ -126,19 +126,13 @@ def simulate(
 
     Examples:
         >>> import finemotion as fm
-        >>> arm = fm.paper_arm()
-        >>> mirror = fm.PlaneSurface(point=[1.2, 0, 0], normal=[-1, 0, 0])
-        >>> task = fm.Constraint(arm, mirror, clearance=0.001)
-        >>> path = fm.slide_on_plane(mirror, 0.001, [1.199, 0, -0.2], [0, 0, 1], speed=0.16,
-        ...                          ramp_time=0.5)
-        >>> desired = fm.plan_on_surface(task, path, duration=1.0, q_guess=[-0.88, 1.67])
-        >>> belief = arm.perturbed(mass_scale=0.9, inertia_scale=0.9)
-        >>> controller = fm.FineMotionController(belief, task, desired, control_period=1e-3)
-        >>> q0 = task.project(desired.evaluate(0.0).q + [-0.05, 0.0])
-        >>> result = fm.simulate(fm.FreePlant(arm), controller, duration=1.0, dt=5e-4, q0=q0,
-        ...                      control_period=1e-3)
+        >>> setup = fm.studies.build_setup(fm.studies.load_study("paper_mirror").scenario)
+        >>> controller = fm.FineMotionController(setup.model, setup.task, setup.trajectory,
+        ...                                      control_period=1e-3)
+        >>> result = fm.simulate(fm.FreePlant(setup.true_arm), controller, duration=1.0, dt=5e-4,
+        ...                      q0=setup.q0, control_period=1e-3)
         >>> result.status, round(1e3 * result.max_abs_phi(), 4)    # max |phi| [mm]
-        ('completed', 0.0023)
+        ('completed', 0.0133)
     """
     if not isinstance(plant, Plant):
         raise ConfigError(f"plant must be a finemotion Plant, got {plant!r}", name="plant")

@@ -88,6 +88,9 @@ def test_the_theory_page_is_typeset_as_mathml(site):
     assert theory.count("<math ") >= 40
     assert 'display="block"' in theory
     assert "arithmatex" not in theory  # every marked formula was converted
+    # Hats are the unstretched modifier circumflex, not a chevron floating above the letter.
+    assert theory.count("&#x002C6;") >= 10
+    assert "<mo>&#x0005E;</mo></mover>" not in theory
 
 
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):

@@ -136,16 +136,12 @@ class FineMotionController(Controller):
 
     Examples:
         >>> import finemotion as fm
-        >>> arm = fm.paper_arm()
-        >>> mirror = fm.PlaneSurface(point=[1.2, 0, 0], normal=[-1, 0, 0])
-        >>> task = fm.Constraint(arm, mirror, clearance=0.001)
-        >>> path = fm.slide_on_plane(mirror, 0.001, [1.199, 0, -0.2], [0, 0, 1], speed=0.16,
-        ...                          ramp_time=0.5)
-        >>> desired = fm.plan_on_surface(task, path, duration=1.0, q_guess=[-0.88, 1.67])
-        >>> belief = arm.perturbed(mass_scale=0.9, inertia_scale=0.9)
-        >>> controller = fm.FineMotionController(belief, task, desired, control_period=1e-3)
-        >>> controller.design.Kd.round(0)    # designed from the belief [N m s/rad]
-        array([2867.,  649.])
+        >>> study = fm.studies.load_study("paper_mirror")     # the paper's mirror task
+        >>> setup = fm.studies.build_setup(study.scenario)    # its model, task and plan
+        >>> controller = fm.FineMotionController(setup.model, setup.task, setup.trajectory,
+        ...                                      control_period=1e-3)
+        >>> controller.design.Kd.round(0)    # designed from the model [N m s/rad]
+        array([3170.,  713.])
     """
 
     def __init__(
