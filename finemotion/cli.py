@@ -10,6 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from finemotion._strict_json import dumps
+from finemotion.bench import REALTIME_DURATION, REALTIME_RATE, REALTIME_ROBOT, STEP_STUDIES
 from finemotion.errors import ConfigError, FinemotionError
 from finemotion.plants import PLANT_NAMES
 from finemotion.robot import Robot, paper_arm
@@ -124,6 +125,13 @@ def _bench(args: argparse.Namespace) -> int:
         run_benchmarks,
     )
 
+    if args.realtime:
+        return _bench_realtime(args)
+    given = [f"--{k}" for k in ("robot", "duration", "rate") if getattr(args, k) is not None]
+    if given:
+        raise ConfigError(
+            f"{given[0]} is an option of `finemotion bench --realtime`", name=given[0][2:]
+        )
     if args.campaign:
         rates = campaign_throughput(samples=args.samples)
         print(dumps(rates, indent=2) if args.json else format_campaign_table(rates))
@@ -131,6 +139,26 @@ def _bench(args: argparse.Namespace) -> int:
     robots = tuple(args.robots) if args.robots else BENCH_ROBOTS
     results = run_benchmarks(robots, min_time=args.min_time)
     print(dumps(results, indent=2) if args.json else format_table(results))
+    return 0
+
+
+def _bench_realtime(args: argparse.Namespace) -> int:
+    from finemotion.bench import format_realtime_table, realtime_loop
+
+    for other, given in (("--campaign", args.campaign), ("--robots", args.robots is not None)):
+        if given:
+            raise ConfigError(
+                f"--realtime and {other} are different benchmarks: give one (the arm of "
+                "--realtime is --robot)",
+                name=other[2:],
+            )
+    run = realtime_loop(
+        REALTIME_ROBOT if args.robot is None else args.robot,
+        rate=REALTIME_RATE if args.rate is None else args.rate,
+        duration=REALTIME_DURATION if args.duration is None else args.duration,
+    )
+    summary = run.summary()
+    print(dumps(summary, indent=2) if args.json else format_realtime_table(summary))
     return 0
 
 
@@ -416,6 +444,31 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--samples", type=int, default=24, help="conditions per --campaign timing")
     bench.add_argument("--robots", nargs="+", default=None, help="paper_arm, ur5, panda, ...")
     bench.add_argument("--min-time", type=float, default=0.05, help="seconds per timing repeat")
+    bench.add_argument(
+        "--realtime",
+        action="store_true",
+        help="instead: the fine-motion controller against the wall clock: step times (p50, "
+        "p99, max), overruns, garbage collections, allocations, and the run's outcome",
+    )
+    others = ", ".join(r for r in STEP_STUDIES if r != REALTIME_ROBOT)
+    bench.add_argument(
+        "--robot",
+        default=None,
+        help=f"--realtime: the arm whose shipped scenario runs, {REALTIME_ROBOT} (default), "
+        f"{others}",
+    )
+    bench.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help=f"--realtime: wall-clock seconds (default {REALTIME_DURATION:g})",
+    )
+    bench.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        help=f"--realtime: control rate [Hz] (default {REALTIME_RATE:g})",
+    )
     bench.set_defaults(run=_bench)
     return parser
 

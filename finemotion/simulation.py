@@ -402,12 +402,13 @@ class _Log:
         def column(values: list[FloatArray], width: int) -> FloatArray:
             return np.array(values, dtype=float).reshape(n, width)
 
+        z = column([r[3] for r in rows], self.nz)
         return {
             "t": np.array([r[0] for r in rows], dtype=float),
             "q": column([r[1] for r in rows], self.nq),
             "v": column([r[2] for r in rows], self.nv),
-            "theta": column([self.theta_hat(r[3]) for r in rows], self.p),
-            "z": column([r[3] for r in rows], self.nz),
+            "theta": np.array(self.theta_hat(z), dtype=float).reshape(n, self.p),
+            "z": z,
             "tau": column([r[4].tau for r in rows], self.nv),
             "S": column([r[4].S for r in rows], self.nv),
             "e": column([r[4].tracking_error for r in rows], self.k),
@@ -731,12 +732,15 @@ def _measure(
     phi_dot = np.zeros((n, m))
     clearance = np.zeros((n, m))
     if task is not None:
-        surface = task.surface
+        # The surface per sample (value and gradient); the rest on the whole run at once.
+        theta = np.zeros((n, m))
+        G = np.zeros((n, m, 3))
+        evaluate = task.surface.evaluate
         for i in range(n):
-            theta, G, _ = surface.evaluate(x[i])
-            phi[i] = theta - task.delta
-            phi_dot[i] = G @ xdot[i]
-            clearance[i] = theta / np.sqrt(np.einsum("ij,ij->i", G, G))
+            theta[i], G[i], _ = evaluate(x[i])
+        phi = theta - task.delta
+        phi_dot = (G @ xdot[:, :, None])[:, :, 0]
+        clearance = theta / np.sqrt(np.einsum("tij,tij->ti", G, G))
     V = controller.lyapunov(robot, q, logs["S"], logs["e"], logs["theta"])
     return SimulationResult(
         t=t,

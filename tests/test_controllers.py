@@ -403,3 +403,82 @@ def test_the_dead_zone_and_the_leakage_change_the_adaptation_by_their_equations(
         fine_motion(paper_task, leakage=1.0, leakage_kind="mu")
     with pytest.raises(fm.ConfigError, match="dead_zone"):
         fine_motion(paper_task, dead_zone=-1.0)
+
+
+def _reference_projection(theta: np.ndarray, n_bodies: int) -> np.ndarray:
+    """The projection written out body by body: eigenvalues raised to the floor."""
+    from finemotion.controllers._consistent import (
+        _FROM_PSEUDO,
+        _TO_PSEUDO,
+        PSEUDO_INERTIA_FLOOR,
+    )
+
+    out = theta.copy()
+    for body in range(n_bodies):
+        J = (theta[10 * body : 10 * body + 10] @ _TO_PSEUDO).reshape(4, 4)
+        values, vectors = np.linalg.eigh(J)
+        floor = PSEUDO_INERTIA_FLOOR * max(values[values > 0].sum(), 1e-9)
+        if values[0] < floor:
+            J = vectors @ np.diag(np.maximum(values, floor)) @ vectors.T
+            out[10 * body : 10 * body + 10] = J.reshape(16) @ _FROM_PSEUDO
+    damping = out[10 * n_bodies :]
+    damping[damping < 0] = 0.0
+    return out
+
+
+def test_the_projection_decides_by_cholesky_as_the_eigenvalues_do(rng):
+    """The shortcut (a Cholesky of J - floor 1) leaves exactly the estimates that need no
+    raising, and the projection equals the body-by-body one, near the floor and far."""
+    from finemotion.controllers._consistent import (
+        _FROM_PSEUDO,
+        _TO_PSEUDO,
+        PSEUDO_INERTIA_FLOOR,
+        ConsistentProjection,
+        _all_above_floor,
+    )
+
+    projection = ConsistentProjection(n_bodies=3, nv=3, period=1e-3)
+    raised = untouched = 0
+    for _ in range(400):
+        bodies = []
+        for _ in range(3):
+            vectors = np.linalg.qr(rng.normal(size=(4, 4)))[0]
+            values = rng.uniform(0.1, 2.0, size=4)
+            # the smallest eigenvalue around the floor: a few floors above or below it
+            values[0] = PSEUDO_INERTIA_FLOOR * values.sum() * rng.uniform(-1.0, 5.0)
+            bodies.append((vectors @ np.diag(values) @ vectors.T).reshape(16) @ _FROM_PSEUDO)
+        theta = np.concatenate([*bodies, rng.normal(size=3)])
+        projected = projection.project(theta)
+        np.testing.assert_allclose(projected, _reference_projection(theta, 3), rtol=0, atol=1e-12)
+        if np.array_equal(projected[:30], theta[:30]):
+            untouched += 1
+        else:
+            raised += 1
+        rows = theta[:30].reshape(3, 10)
+        needs_none = np.array_equal(_reference_projection(theta, 3)[:30], theta[:30])
+        assert _all_above_floor(rows, (rows @ _TO_PSEUDO).reshape(3, 4, 4)) == needs_none
+    assert raised > 50
+    assert untouched > 50
+
+
+@pytest.mark.parametrize(
+    ("phi", "phi_dot", "state"),
+    [
+        (1e-4, -2e-3, [1e-3, 0.5]),  # inside the layer
+        (0.3, 4.0, [0.0, 0.0]),  # saturated, and the estimate clipped at b
+        (-0.3, -4.0, [2.0, -80.0]),
+        (float("nan"), 0.1, [0.0, 0.0]),  # a non-finite measurement stays non-finite
+    ],
+)
+def test_the_sampled_stabilizers_one_constraint_path_is_its_array_law(phi, phi_dot, state):
+    """One constraint is computed in scalars; two identical constraints take the array
+    code, and each of their rows must be the same numbers, bit for bit."""
+    stabilizer = fm.SampledSlidingModeStabilizer(10, 50, 10, period=1e-3, compensation=0.7)
+    u1, rate1 = stabilizer.evaluate(np.array([phi]), np.array([phi_dot]), np.array(state))
+    u2, rate2 = stabilizer.evaluate(
+        np.array([phi, phi]), np.array([phi_dot, phi_dot]), np.repeat(state, 2)
+    )
+    assert u1.shape == (1,)
+    assert rate1.shape == (2,)
+    np.testing.assert_array_equal(np.repeat(u1, 2), u2)
+    np.testing.assert_array_equal(np.repeat(rate1, 2), rate2)

@@ -32,23 +32,29 @@ class ConsistentProjection:
 
         A body's ten parameters ``(m, h, I)`` (mass, first moment, rotational inertia about
         the joint frame) give the pseudo-inertia ``J = [[tr(I)/2 1 - I, h], [h^T, m]]``;
-        all bodies are decomposed in one batched ``eigh``.
+        all bodies are decomposed in one batched ``eigh``. ``theta`` may also be a stack of
+        estimates, shape (T, p) (a logged run), projected row by row.
         """
         n = 10 * self.n_bodies
-        rows = theta[:n].reshape(self.n_bodies, 10)
+        lead = theta.shape[:-1]
+        rows = theta[..., :n].reshape(*lead, self.n_bodies, 10)
         pseudo = _pseudo_inertias(rows)
-        values, vectors = np.linalg.eigh(pseudo)
-        positive = np.where(values > 0.0, values, 0.0).sum(axis=1)
-        floor = PSEUDO_INERTIA_FLOOR * np.maximum(positive, 1e-9)
         out = theta.copy()
-        bad = values[:, 0] < floor
+        if _all_above_floor(rows, pseudo):  # the usual case, a Cholesky instead of an eigh
+            damping = out[..., n:]
+            damping[damping < 0.0] = 0.0
+            return out
+        values, vectors = np.linalg.eigh(pseudo)
+        positive = np.where(values > 0.0, values, 0.0).sum(axis=-1)
+        floor = PSEUDO_INERTIA_FLOOR * np.maximum(positive, 1e-9)
+        bad = values[..., 0] < floor
         if np.any(bad):
-            raised = np.maximum(values[bad], floor[bad, None])
+            raised = np.maximum(values[bad], floor[bad][:, None])
             clipped = np.einsum("bij,bj,bkj->bik", vectors[bad], raised, vectors[bad])
             fixed = rows.copy()
             fixed[bad] = _parameters(clipped)
-            out[:n] = fixed.reshape(-1)
-        damping = out[n:]
+            out[..., :n] = fixed.reshape(*lead, n)
+        damping = out[..., n:]
         damping[damping < 0.0] = 0.0
         return out
 
@@ -75,12 +81,31 @@ def _linear_maps() -> tuple[FloatArray, FloatArray]:
 
 
 _TO_PSEUDO, _FROM_PSEUDO = _linear_maps()
+_TRACE = np.array([1.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.5])  # tr(J) = theta @ _TRACE
+_EYE = np.eye(4)
+
+
+def _all_above_floor(rows: FloatArray, pseudo: FloatArray) -> bool:
+    """Whether every pseudo-inertia's eigenvalues are all above the floor, without them.
+
+    If ``J - floor 1`` is positive definite with ``floor`` the floor of
+    ``tr(J) = m + tr(I)/2``, every eigenvalue is positive, so their positive sum is
+    ``tr(J)`` and ``floor`` is the projection's own: nothing is raised. A Cholesky decides
+    it; where it fails (a body at or below the floor, or within rounding of it) the
+    projection decomposes.
+    """
+    floor = PSEUDO_INERTIA_FLOOR * np.maximum(rows @ _TRACE, 1e-9)
+    try:
+        np.linalg.cholesky(pseudo - floor[..., None, None] * _EYE)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def _pseudo_inertias(rows: FloatArray) -> FloatArray:
     """``J`` of each body, shape (b, 4, 4), from its rows ``(m, hx, hy, hz, Ixx, Ixy, Iyy,
     Ixz, Iyz, Izz)`` (Pinocchio's dynamic parameters)."""
-    return (rows @ _TO_PSEUDO).reshape(-1, 4, 4)
+    return (rows @ _TO_PSEUDO).reshape(*rows.shape[:-1], 4, 4)
 
 
 def _parameters(J: FloatArray) -> FloatArray:

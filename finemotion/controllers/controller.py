@@ -228,8 +228,9 @@ class Controller(ABC):
         """
 
     def theta_hat(self, z: FloatArray) -> FloatArray:
-        """The parameter estimate the control law uses, from the state ``z``: (p,), or empty."""
-        return z[: self.num_parameters]
+        """The parameter estimate the control law uses, from the state ``z``: (p,), or empty;
+        from a stack of states (T, nz), the stack of estimates (T, p)."""
+        return z[..., : self.num_parameters]
 
     def lyapunov(
         self,

@@ -322,8 +322,8 @@ class FineMotionController(Controller):
 
     def theta_hat(self, z: FloatArray) -> FloatArray:
         if self._consistent is None:
-            return z[: self._p]
-        return self._consistent.project(z[: self._p])
+            return z[..., : self._p]
+        return self._consistent.project(z[..., : self._p])
 
     def step(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray

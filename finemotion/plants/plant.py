@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError
-from finemotion.integration import rk4_step
+from finemotion.integration import rk4_step_second_order
 from finemotion.robot import Robot
 
 __all__ = ["Plant", "PlantStep"]
@@ -84,23 +84,19 @@ class Plant(ABC):
         [`acceleration`][finemotion.Plant.acceleration]
         ([`rk4_step`][finemotion.integration.rk4_step]), with the
         multiplier and contact force at the step's start."""
-        nq = self._nq
-        a1, multiplier = self.acceleration(t, q, v, tau)
+        accel = self.acceleration
+        a1, multiplier = accel(t, q, v, tau)
         contact = self.contact_force()
 
-        def rate(time: float, y: FloatArray) -> FloatArray:
-            v_k = y[nq:]
-            return np.concatenate((v_k, self.acceleration(time, y[:nq], v_k, tau)[0]))
+        def acceleration(time: float, q_k: FloatArray, v_k: FloatArray) -> FloatArray:
+            return accel(time, q_k, v_k, tau)[0]
 
-        y = rk4_step(rate, t, np.concatenate((q, v)), h, self._add, k1=np.concatenate((v, a1)))
-        return PlantStep(y[:nq], y[nq:], multiplier, contact)
+        q_next, v_next = rk4_step_second_order(acceleration, t, q, v, h, self._integrate, a1=a1)
+        return PlantStep(q_next, v_next, multiplier, contact)
 
-    def _add(self, y: FloatArray, dy: FloatArray) -> FloatArray:
-        """``(q, v) (+) (dq, dv)``: ``pin.integrate`` on the positions of continuous joints."""
-        nq, nv = self._nq, self._nv
-        if nq == nv:
-            return y + dy
-        return np.concatenate((pin.integrate(self._model, y[:nq], dy[:nv]), y[nq:] + dy[nv:]))
+    def _integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """``q (+) dq``: ``pin.integrate`` on the positions of continuous joints."""
+        return q + dq if self._nq == self._nv else pin.integrate(self._model, q, dq)
 
     @abstractmethod
     def describe(self) -> dict[str, Any]:

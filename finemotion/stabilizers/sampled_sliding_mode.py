@@ -112,6 +112,8 @@ class SampledSlidingModeStabilizer(Stabilizer):
         self, phi: FloatArray, phi_dot: FloatArray, state: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         m, delay = phi.size, self.delay_periods
+        if m == 1 and not delay:
+            return self._evaluate_one(float(phi[0]), float(phi_dot[0]), state)
         previous_rate = state[:m]
         # u[k-1-delay]: the command that drove the change between the last two measurements.
         cause = state[(1 + delay) * m : (2 + delay) * m]
@@ -132,6 +134,19 @@ class SampledSlidingModeStabilizer(Stabilizer):
             new = np.concatenate((measured_rate, u))
         rate = (new - state) * self._inverse_period
         return u, rate
+
+    def _evaluate_one(
+        self, phi: float, phi_dot: float, state: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """`evaluate` for one constraint and no delay, in scalars (the same arithmetic,
+        several times cheaper than calls on arrays of one)."""
+        previous_rate, cause = float(state[0]), float(state[1])
+        b, inverse_period = self.b, self._inverse_period
+        d_hat = min(max((phi_dot - previous_rate) * inverse_period - cause, -b), b)
+        s = (phi_dot + self.nu * phi) * self._inverse_layer
+        u = -self.a * phi_dot - b * min(max(s, -1.0), 1.0) - self.compensation * d_hat
+        rate = np.array([(phi_dot - previous_rate) * inverse_period, (u - cause) * inverse_period])
+        return np.array([u]), rate
 
     def predict(
         self, phi: FloatArray, phi_dot: FloatArray, commands: FloatArray, d_hat: FloatArray
