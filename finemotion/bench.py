@@ -28,9 +28,6 @@ from finemotion.dynamics import slotine_li_regressor
 from finemotion.errors import (
     ConfigError,
     FinemotionError,
-    IndefiniteModelError,
-    SimulationDivergedError,
-    SingularConstraintError,
 )
 from finemotion.robot import Robot, paper_arm
 
@@ -633,7 +630,7 @@ def realtime_loop(
             name="allocation_steps",
             value=allocation_steps,
         )
-    from finemotion.simulation import MAX_STEPS, _check_step, _Loop
+    from finemotion.simulation import MAX_STEPS, _check_step, _ended_by, _Loop
     from finemotion.studies import build_controller, build_plant, build_setup, load_study
 
     study = load_study(STEP_STUDIES[robot])
@@ -678,14 +675,8 @@ def realtime_loop(
     gc.callbacks.append(collections)
     try:
         _paced(controller, plant, loop, times, q, v, z, logs, clock, busy_wait)
-    except SimulationDivergedError as e:
-        status, message = "diverged", str(e)
-    except SingularConstraintError as e:
-        status, message = "singular", str(e)
-    except IndefiniteModelError as e:
-        status, message = "indefinite_model", str(e)
     except (FinemotionError, np.linalg.LinAlgError) as e:
-        status, message = "failed", f"{type(e).__name__}: {e}"
+        status, message = _ended_by(e)
     finally:
         gc.callbacks.remove(collections)
         if freeze_gc:

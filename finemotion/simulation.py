@@ -228,14 +228,8 @@ def simulate(
             loop.run_adaptive(
                 times, q, v, z, substeps if sampled else 0, integrator, rtol, atol, log, bar
             )
-    except SimulationDivergedError as e:
-        status, message = "diverged", str(e)
-    except SingularConstraintError as e:
-        status, message = "singular", str(e)
-    except IndefiniteModelError as e:
-        status, message = "indefinite_model", str(e)
     except (FinemotionError, np.linalg.LinAlgError) as e:
-        status, message = "failed", f"{type(e).__name__}: {e}"
+        status, message = _ended_by(e)
     finally:
         if bar is not None:
             bar.close()
@@ -266,6 +260,19 @@ def simulate(
             "rate_limit": devices.rate_limit_events,
         },
     )
+
+
+def _ended_by(error: Exception) -> tuple[str, str]:
+    """The status and message of a run that an error ended: ``"diverged"``,
+    ``"singular"``, ``"indefinite_model"``, or ``"failed"`` for any other finemotion or
+    linear-algebra error (its type named in the message)."""
+    if isinstance(error, SimulationDivergedError):
+        return "diverged", str(error)
+    if isinstance(error, SingularConstraintError):
+        return "singular", str(error)
+    if isinstance(error, IndefiniteModelError):
+        return "indefinite_model", str(error)
+    return "failed", f"{type(error).__name__}: {error}"
 
 
 def _check_step(
