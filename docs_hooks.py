@@ -58,12 +58,15 @@ def on_files(files: Files, config: Any) -> Files:
     return files
 
 
-def _mathml(latex: str, display: str) -> str:
+def _mathml(latex: str, display: str, where: str) -> str:
     source = html.unescape(latex).strip()
     try:
         mathml = str(latex2mathml.converter.convert(source, display=display))
     except Exception as e:  # latex2mathml raises many types; each is a bad formula
-        raise PluginError(f"the formula {source!r} does not convert to MathML: {e}") from e
+        why = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+        raise PluginError(
+            f"{where}: the formula {source!r} does not convert to MathML ({why})"
+        ) from e
     # latex2mathml writes \hat as a stretchy "^", which Chromium draws as a wide chevron
     # floating above the letter; the modifier circumflex, unstretched, sits on it.
     return mathml.replace(_HAT, '<mo stretchy="false">&#x002C6;</mo></mover>')
@@ -71,8 +74,9 @@ def _mathml(latex: str, display: str) -> str:
 
 def on_page_content(page_html: str, page: Any, **_: Any) -> str:
     """Every formula ``pymdownx.arithmatex`` marked, as MathML."""
-    page_html = _BLOCK.sub(lambda m: _mathml(m.group(1), "block"), page_html)
-    return _INLINE.sub(lambda m: _mathml(m.group(1), "inline"), page_html)
+    where = page.file.src_uri if page is not None else "a page"
+    page_html = _BLOCK.sub(lambda m: _mathml(m.group(1), "block", where), page_html)
+    return _INLINE.sub(lambda m: _mathml(m.group(1), "inline", where), page_html)
 
 
 def on_post_build(config: Any) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import inspect
 import re
 
+import pytest
 from helpers import REPO
 
 import finemotion as fm
@@ -58,3 +59,28 @@ def test_the_project_cites_no_document_outside_the_repository():
     assert len(theory_refs) >= 10
     assert theory_refs <= headings, theory_refs - headings
     assert "$$" in theory
+
+
+def test_the_build_hook_typesets_math_and_refuses_a_formula_it_cannot():
+    import importlib.util
+    import types
+
+    from mkdocs.exceptions import PluginError
+
+    spec = importlib.util.spec_from_file_location("docs_hooks", REPO / "docs_hooks.py")
+    assert spec is not None
+    assert spec.loader is not None
+    hooks = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hooks)
+    page = types.SimpleNamespace(file=types.SimpleNamespace(src_uri="theory.md"))
+    good = '<p><span class="arithmatex">\\(\\hat\\theta &lt; 1\\)</span></p>'
+    out = hooks.on_page_content(good, page)
+    assert out.startswith('<p><math xmlns="http://www.w3.org/1998/Math/MathML" display="inline">')
+    assert "&#x002C6;" in out  # the hat, unstretched
+    assert "&#x0003C;" in out  # the escaped "<" reached the formula as "<"
+    assert "arithmatex" not in out
+    block = '<div class="arithmatex">\\[x^2\\]</div>'
+    assert 'display="block"' in hooks.on_page_content(block, page)
+    bad = '<span class="arithmatex">\\(\\begin{foo} x\\)</span>'
+    with pytest.raises(PluginError, match=r"theory\.md: the formula '\\\\begin\{foo\} x'"):
+        hooks.on_page_content(bad, page)
