@@ -572,3 +572,25 @@ def test_a_run_always_knows_the_surface_it_is_measured_against(paper_task, behin
     unmeasured = fm.simulate(plant, wandering, duration=0.05, dt=1e-3, q0=[0.3, 1.0], task=None)
     assert not unmeasured.measured
     assert unmeasured.outcome(settle_time=0.0).contact is None
+
+
+def test_a_push_outside_its_interval_costs_no_jacobian_and_changes_nothing(rng):
+    """The plant skips a push's Jacobian outside [start, end); its acceleration equals a
+    generic force's that returns the same values, zero outside and the force inside."""
+    arm = fm.paper_arm()
+    push = fm.Push([20.0, 0.0, -5.0], 0.3, 0.6)
+    generic = fm.FreePlant(arm, external_force=lambda t, x, xdot: push(t, x, xdot).copy())
+    pushed = fm.FreePlant(arm, external_force=push)
+    free = fm.FreePlant(arm)
+    q, v, tau = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
+    for t in (0.0, 0.2999, 0.6, 1.0):  # outside: exactly the unforced arm
+        np.testing.assert_array_equal(
+            pushed.acceleration(t, q, v, tau)[0], free.acceleration(t, q, v, tau)[0]
+        )
+        np.testing.assert_array_equal(
+            pushed.acceleration(t, q, v, tau)[0], generic.acceleration(t, q, v, tau)[0]
+        )
+    for t in (0.3, 0.45):  # inside: the force acts, as the generic one does
+        a = pushed.acceleration(t, q, v, tau)[0]
+        np.testing.assert_array_equal(a, generic.acceleration(t, q, v, tau)[0])
+        assert not np.allclose(a, free.acceleration(t, q, v, tau)[0], rtol=1e-3, atol=0)

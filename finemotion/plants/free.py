@@ -70,6 +70,8 @@ class FreePlant(Plant):
                 name="external_force",
             )
         self._force = external_force
+        # A push is known to be zero outside its interval: no Jacobian there.
+        self._push = external_force if isinstance(external_force, Push) else None
         self._kinematics = robot.tool_kinematics()
         self._damped = bool(np.any(self._damping != 0.0))
 
@@ -77,7 +79,8 @@ class FreePlant(Plant):
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         applied = tau - self._damping * v if self._damped else tau
-        if self._force is not None:
+        push = self._push
+        if self._force is not None and (push is None or push.start <= t < push.end):
             applied = applied + self._external_torque(t, q, v)
         return pin.aba(self._model, self._data, q, v, applied), _EMPTY
 
