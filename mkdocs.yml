@@ -29,6 +29,8 @@ plugins:
             show_root_heading: true
             heading_level: 3
             merge_init_into_class: true
+extra_css:
+  - stylesheets/extra.css
 hooks:
   - docs_hooks.py
 exclude_docs: |

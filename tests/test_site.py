@@ -80,7 +80,11 @@ def test_a_fresh_checkout_builds_the_site_with_one_command(site):
     assert 'href="../robot/#finemotion.Robot"' in controllers
     # Highlighted code, with a copy button (mkdocs-material's clipboard feature).
     assert '<div class="highlight">' in controllers
-    assert "content.code.copy" in (site / "index.html").read_text()
+    index = (site / "index.html").read_text()
+    assert "content.code.copy" in index
+    # The wider grid, so that 100-column examples show whole, is the site's own stylesheet.
+    assert 'href="stylesheets/extra.css"' in index
+    assert "max-width: 80rem" in (site / "stylesheets" / "extra.css").read_text()
 
 
 def test_the_theory_page_is_typeset_as_mathml(site):
