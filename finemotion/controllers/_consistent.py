@@ -31,8 +31,9 @@ class ConsistentProjection:
         eigenvalue at or above the floor.
 
         A body's ten parameters ``(m, h, I)`` (mass, first moment, rotational inertia about
-        the joint frame) give the pseudo-inertia ``J = [[tr(I)/2 1 - I, h], [h^T, m]]``;
-        all bodies are decomposed in one batched ``eigh``. ``theta`` may also be a stack of
+        the joint frame) give the pseudo-inertia ``J = [[tr(I)/2 1 - I, h], [h^T, m]]``. A
+        batched Cholesky tells whether any body lies below the floor; only then are all
+        bodies decomposed, in one batched ``eigh``. ``theta`` may also be a stack of
         estimates, shape (T, p) (a logged run), projected row by row.
         """
         n = 10 * self.n_bodies
@@ -40,20 +41,8 @@ class ConsistentProjection:
         rows = theta[..., :n].reshape(*lead, self.n_bodies, 10)
         pseudo = _pseudo_inertias(rows)
         out = theta.copy()
-        if _all_above_floor(rows, pseudo):  # the usual case, a Cholesky instead of an eigh
-            damping = out[..., n:]
-            damping[damping < 0.0] = 0.0
-            return out
-        values, vectors = np.linalg.eigh(pseudo)
-        positive = np.where(values > 0.0, values, 0.0).sum(axis=-1)
-        floor = PSEUDO_INERTIA_FLOOR * np.maximum(positive, 1e-9)
-        bad = values[..., 0] < floor
-        if np.any(bad):
-            raised = np.maximum(values[bad], floor[bad][:, None])
-            clipped = np.einsum("bij,bj,bkj->bik", vectors[bad], raised, vectors[bad])
-            fixed = rows.copy()
-            fixed[bad] = _parameters(clipped)
-            out[..., :n] = fixed.reshape(*lead, n)
+        if not _all_above_floor(rows, pseudo):  # usually they are: no eigh then
+            out[..., :n] = _raised(rows, pseudo).reshape(*lead, n)
         damping = out[..., n:]
         damping[damping < 0.0] = 0.0
         return out
@@ -100,6 +89,21 @@ def _all_above_floor(rows: FloatArray, pseudo: FloatArray) -> bool:
     except np.linalg.LinAlgError:
         return False
     return True
+
+
+def _raised(rows: FloatArray, pseudo: FloatArray) -> FloatArray:
+    """``rows`` with each body whose smallest eigenvalue is below the floor replaced by
+    its pseudo-inertia with the eigenvalues raised to it."""
+    values, vectors = np.linalg.eigh(pseudo)
+    positive = np.where(values > 0.0, values, 0.0).sum(axis=-1)
+    floor = PSEUDO_INERTIA_FLOOR * np.maximum(positive, 1e-9)
+    bad = values[..., 0] < floor
+    fixed = rows.copy()
+    if np.any(bad):
+        raised = np.maximum(values[bad], floor[bad][:, None])
+        clipped = np.einsum("bij,bj,bkj->bik", vectors[bad], raised, vectors[bad])
+        fixed[bad] = _parameters(clipped)
+    return fixed
 
 
 def _pseudo_inertias(rows: FloatArray) -> FloatArray:

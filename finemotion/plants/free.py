@@ -43,8 +43,12 @@ class Push:
             )
         self._zero = np.zeros(3)
 
+    def acts_at(self, t: float) -> bool:
+        """Whether the push acts at time ``t`` [s]: ``start <= t < end``."""
+        return self.start <= t < self.end
+
     def __call__(self, t: float, x: FloatArray, xdot: FloatArray) -> FloatArray:
-        return self.force if self.start <= t < self.end else self._zero
+        return self.force if self.acts_at(t) else self._zero
 
     def __repr__(self) -> str:
         return f"Push(force={self.force.tolist()}, start={self.start}, end={self.end})"
@@ -80,7 +84,7 @@ class FreePlant(Plant):
     ) -> tuple[FloatArray, FloatArray]:
         applied = tau - self._damping * v if self._damped else tau
         push = self._push
-        if self._force is not None and (push is None or push.start <= t < push.end):
+        if self._force is not None and (push is None or push.acts_at(t)):
             applied = applied + self._external_torque(t, q, v)
         return pin.aba(self._model, self._data, q, v, applied), _EMPTY
 

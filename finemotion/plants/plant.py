@@ -82,7 +82,7 @@ class Plant(ABC):
     ) -> PlantStep:
         """The state after ``h`` seconds under the held torque ``tau``: one RK4 step of
         [`acceleration`][finemotion.Plant.acceleration]
-        ([`rk4_step`][finemotion.integration.rk4_step]), with the
+        ([`rk4_step_second_order`][finemotion.integration.rk4_step_second_order]), with the
         multiplier and contact force at the step's start."""
         accel = self.acceleration
         a1, multiplier = accel(t, q, v, tau)
