@@ -58,6 +58,7 @@ nav:
       - Identification and consistent adaptation: concepts/identification.md
       - Stabilizers: concepts/stabilizers.md
       - Plants and simulation: concepts/simulation.md
+      - The compiled step: concepts/compiled.md
       - The MuJoCo plant: concepts/mujoco.md
       - Sensing, actuation and friction: concepts/hardware.md
       - Results and metrics: concepts/results.md

@@ -11,6 +11,7 @@ network.
 from importlib.metadata import PackageNotFoundError, version
 
 from finemotion import studies
+from finemotion._compiled import BACKENDS, step_backend
 from finemotion.constraint import DEFAULT_MAX_CONDITION, Constraint, ConstraintState
 from finemotion.controllers import (
     Command,
@@ -118,6 +119,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0"
 
 __all__ = [
+    "BACKENDS",
     "DEFAULT_MAX_CONDITION",
     "INTEGRATORS",
     "MAX_STEPS",
@@ -225,6 +227,7 @@ __all__ = [
     "slide_on_wave",
     "slotine_li_regressor",
     "solve_newton",
+    "step_backend",
     "studies",
     "urdf_file",
 ]

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from finemotion import _validation as check
+from finemotion._compiled import step_backend
 from finemotion._validation import FloatArray
 from finemotion.controllers.controller import Command, Controller
 from finemotion.dynamics import slotine_li_regressor
@@ -177,11 +178,17 @@ def _floor_control(controller: Any, q: FloatArray, v: FloatArray) -> Callable[[]
 
 
 def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
-    """µs per control step and per plant step, their Pinocchio floors, and a real-time factor.
+    """µs per control step and per plant step, their Pinocchio floors, and real-time factors,
+    on the Python path and through the compiled step.
 
     The task is the robot's shipped scenario (`STEP_STUDIES`), built by the study
-    factory, with the paper's sliding-mode stabilizer, sampled at 1 kHz for 3 s.
+    factory, with the paper's sliding-mode stabilizer, sampled at 1 kHz for 3 s. The compiled
+    step is timed through the calls the tests compare with the Python step
+    (``CompiledRun.step`` and ``CompiledRun.advance``, one Python call each); a whole run
+    through it makes no Python call per step. On the paper arm, a 3 s run of continuous
+    control at dt = 0.25 ms is timed too.
     """
+    from finemotion._compiled import compiled_run
     from finemotion.simulation import simulate
     from finemotion.studies import build_controller, build_plant, build_setup, load_study
 
@@ -207,25 +214,59 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
         for _ in range(4):
             pin.aba(model, data, q, v, tau - damping)
 
-    control = time_pair(
-        lambda: controller.step(t, q, v, z), _floor_control(controller, q, v), min_time=min_time
-    )
+    floor_control = _floor_control(controller, q, v)
+    control = time_pair(lambda: controller.step(t, q, v, z), floor_control, min_time=min_time)
     plant_step = time_pair(lambda: plant.advance(t, q, v, tau, 1e-3), bare_plant, min_time=min_time)
     step_us = control["us"] + plant_step["us"]
     floor_us = control["pinocchio_us"] + plant_step["pinocchio_us"]
-    best = float("inf")
-    for _ in range(2):
-        start = time.perf_counter()
-        simulate(plant, controller, duration=3.0, dt=1e-3, q0=setup.q0, control_period=1e-3)
-        best = min(best, time.perf_counter() - start)
-    return {
+
+    def real_time_factor(backend: str, **kwargs: Any) -> float:
+        duration = 3.0
+        best = float("inf")
+        for _ in range(2):
+            start = time.perf_counter()
+            simulate(plant, controller, duration=duration, q0=setup.q0, backend=backend, **kwargs)
+            best = min(best, time.perf_counter() - start)
+        return duration / best
+
+    sampled = {"dt": 1e-3, "control_period": 1e-3}
+    out: dict[str, Any] = {
         "control_step": control,
         "plant_step": plant_step,
         "step_us": step_us,
         "pinocchio_floor_us": floor_us,
         "step_ratio": step_us / floor_us,
-        "real_time_factor": 3.0 / best,
+        "real_time_factor": real_time_factor("python", **sampled),
     }
+    compiled, why = compiled_run(
+        plant, controller, integrator="rk4", hardware=None, max_velocity=1e3
+    )
+    if compiled is None:
+        out["compiled"] = None
+        out["compiled_unavailable"] = why
+        return out
+    desired = (s.q, s.v, s.a)
+    compiled_control = time_pair(
+        lambda: compiled.step(q, v, z, desired), floor_control, min_time=min_time
+    )
+    compiled_plant = time_pair(
+        lambda: compiled.advance(t, q, v, tau, 1e-3), bare_plant, min_time=min_time
+    )
+    compiled_us = compiled_control["us"] + compiled_plant["us"]
+    floor_us = compiled_control["pinocchio_us"] + compiled_plant["pinocchio_us"]
+    out["compiled"] = {
+        "control_step": compiled_control,
+        "plant_step": compiled_plant,
+        "step_us": compiled_us,
+        "pinocchio_floor_us": floor_us,
+        "step_ratio": compiled_us / floor_us,
+        "real_time_factor": real_time_factor("compiled", **sampled),
+    }
+    if name == "paper_arm":
+        continuous = {"dt": 2.5e-4, "control_period": None}
+        out["continuous_real_time_factor"] = real_time_factor("python", **continuous)
+        out["compiled"]["continuous_real_time_factor"] = real_time_factor("compiled", **continuous)
+    return out
 
 
 def run_benchmarks(
@@ -252,6 +293,7 @@ def run_benchmarks(
         "pinocchio": pin.__version__,
         "numpy": np.__version__,
         "machine": platform.machine(),
+        "step_backend": step_backend(),
         "robots": {},
     }
     for name in robots:
@@ -266,6 +308,7 @@ def format_table(results: dict[str, Any]) -> str:
     """The benchmark results as a plain-text table."""
     lines = [
         f"python {results['python']}, pinocchio {results['pinocchio']}, numpy {results['numpy']}",
+        f"step backend: {results['step_backend']}",
         f"{'robot':<10} {'call':<28} {'finemotion [us]':>16} {'pinocchio [us]':>15} {'ratio':>7}",
     ]
     steps = []
@@ -278,11 +321,24 @@ def format_table(results: dict[str, Any]) -> str:
                 f"{entry['ratio']:>7.2f}"
             )
         if "step_us" in calls:
-            steps.append(
-                f"{robot:<10} control+plant step {calls['step_us']:8.2f} us, Pinocchio floor "
-                f"{calls['pinocchio_floor_us']:8.2f} us, ratio {calls['step_ratio']:5.2f}, "
-                f"real-time factor (3 s at 1 kHz sampled) {calls['real_time_factor']:6.1f}"
-            )
+            runs = [("python", calls)]
+            if calls.get("compiled"):
+                runs.append(("compiled", calls["compiled"]))
+            for backend, entry in runs:
+                line = (
+                    f"{robot:<10} {backend:<8} control+plant step {entry['step_us']:8.2f} us, "
+                    f"Pinocchio floor {entry['pinocchio_floor_us']:8.2f} us, ratio "
+                    f"{entry['step_ratio']:5.2f}, real-time factor (3 s at 1 kHz sampled) "
+                    f"{entry['real_time_factor']:6.1f}"
+                )
+                if "continuous_real_time_factor" in entry:
+                    line += (
+                        ", (3 s continuous at dt = 0.25 ms) "
+                        f"{entry['continuous_real_time_factor']:6.1f}"
+                    )
+                steps.append(line)
+            if "compiled_unavailable" in calls:
+                steps.append(f"{robot:<10} compiled: not run, {calls['compiled_unavailable']}")
     lines.extend(steps)
     lines.append(
         "pinocchio [us]: the bare calls each needs (regressor: 1 computeJointTorqueRegressor; "
@@ -291,7 +347,9 @@ def format_table(results: dict[str, Any]) -> str:
         "control_step: FineMotionController.step (sliding mode, adaptation, multiplier from "
         "theta_hat, the scenario's gains: the paper's on the paper arm, plain gradient law; "
         "designed, with the physically consistent projection, on the others); "
-        "plant_step: one RK4 step of FreePlant (4 ABA calls)."
+        "plant_step: one RK4 step of FreePlant (4 ABA calls). "
+        "python: the reference implementation; compiled: finemotion._step (one Python call "
+        "per control step and per plant step here; none per step in a whole run)."
     )
     return "\n".join(lines)
 
@@ -499,6 +557,7 @@ class RealtimeRun:
             "machine": platform.machine(),
             "robot": self.robot,
             "scenario": self.scenario,
+            "backend": self.result.config["backend"],
             "rate_hz": self.rate,
             "period_us": 1e6 * self.period,
             "duration_s": self.periods * self.period,
@@ -576,6 +635,7 @@ def realtime_loop(
     busy_wait: float = BUSY_WAIT,
     freeze_gc: bool = True,
     allocation_steps: int = ALLOCATION_STEPS,
+    backend: str = "auto",
 ) -> RealtimeRun:
     """Run the fine-motion controller against the wall clock, as a real controller would.
 
@@ -607,6 +667,9 @@ def realtime_loop(
         busy_wait: how long before each release the loop stops sleeping and spins [s].
         freeze_gc: collect and freeze the objects made before the loop.
         allocation_steps: periods replayed under ``tracemalloc`` (0: none).
+        backend: the step: ``"compiled"`` (``finemotion._step``, one call for the control
+            step and one per plant step, each on the same values as the Python ones),
+            ``"python"`` (the reference), or ``"auto"``: compiled when it is built.
 
     Returns:
         A [`RealtimeRun`][finemotion.bench.RealtimeRun].
@@ -657,14 +720,15 @@ def realtime_loop(
     _check_step(controller, plant, dt, period, "rk4")
     times = np.arange(periods * substeps + 1) * dt
     controller.prepare(times[::substeps])
+    step, advance, used = _realtime_step(controller, plant, times[::substeps], backend)
     loop = _Loop(plant, controller, max_velocity=1e3)
     q = plant.robot.as_configuration(setup.q0, "q0")
     v = np.zeros(plant.robot.nv)
     z = controller.init()
     # Warm-up, outside the clock: the step is a function of (t, q, v, z), so its output
     # is discarded; what it leaves is warm caches.
-    warm, _ = controller.step(float(times[0]), q, v, z)
-    plant.advance(float(times[0]), q, v, warm.tau, dt)
+    warm, _ = step(float(times[0]), q, v, z)
+    advance(float(times[0]), q, v, warm.tau, dt)
     logs = _RealtimeLogs(periods, substeps, q, v, z, warm, plant.multiplier_size)
     clock = _PeriodClock(periods, period)
     collections = _Collections()
@@ -674,7 +738,7 @@ def realtime_loop(
         gc.freeze()
     gc.callbacks.append(collections)
     try:
-        _paced(controller, plant, loop, times, q, v, z, logs, clock, busy_wait)
+        _paced(step, advance, loop, times, q, v, z, logs, clock, busy_wait)
     except (FinemotionError, np.linalg.LinAlgError) as e:
         status, message = _ended_by(e)
     finally:
@@ -694,9 +758,10 @@ def realtime_loop(
         "v0": None,
         "task": repr(setup.task),
         "realtime": {"rate": float(rate), "busy_wait": busy_wait, "freeze_gc": freeze_gc},
+        "backend": used,
     }
-    result = logs.result(controller, plant, times, setup.task, status, message, config)
-    allocation = _allocations(controller, plant, times, logs, min(allocation_steps, done))
+    result = logs.result(controller, step, plant, times, setup.task, status, message, config)
+    allocation = _allocations(step, advance, times, logs, min(allocation_steps, done))
     return RealtimeRun(
         robot=robot,
         scenario=study.name,
@@ -715,6 +780,50 @@ def realtime_loop(
         settle_time=scenario.settle_time if scenario.settle_time < run_time else 0.0,
         band=scenario.band,
     )
+
+
+_Step = Callable[[float, FloatArray, FloatArray, FloatArray], tuple[Command, FloatArray]]
+_Advance = Callable[[float, FloatArray, FloatArray, FloatArray, float], "PlantStep"]
+
+
+def _realtime_step(
+    controller: Controller, plant: Plant, instants: FloatArray, backend: str
+) -> tuple[_Step, _Advance, str]:
+    """The control step and the plant step the paced loop calls, and which backend they are.
+
+    The compiled ones take the same values and give the same results as
+    ``controller.step`` and ``plant.advance`` (tests/test_compiled.py holds them equal).
+    """
+    from finemotion._compiled import BACKENDS, compiled_run
+    from finemotion.plants.plant import PlantStep
+
+    if backend not in BACKENDS:
+        raise ConfigError(
+            f"backend must be one of {BACKENDS}, got {backend!r}", name="backend", value=backend
+        )
+    compiled, why = (
+        (None, "")
+        if backend == "python"
+        else compiled_run(plant, controller, integrator="rk4", hardware=None, max_velocity=1e3)
+    )
+    if compiled is None:
+        if backend == "compiled":
+            raise ConfigError(f"backend='compiled' does not apply: {why}", name="backend")
+        return controller.step, plant.advance, "python"
+    samples = controller.trajectory.sample(instants)
+    desired = {float(t): (samples.q[i], samples.v[i], samples.a[i]) for i, t in enumerate(instants)}
+    kernel = compiled.kernel
+    no_multiplier, no_force = np.zeros(plant.multiplier_size), np.zeros(3)
+
+    def step(t: float, q: FloatArray, v: FloatArray, z: FloatArray) -> tuple[Command, FloatArray]:
+        tau, lambda_hat, u_cs, S, error, condition, z_dot = kernel.step(q, v, z, *desired[t])
+        return Command(tau, lambda_hat, u_cs, S, error, condition), z_dot
+
+    def advance(t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float) -> PlantStep:
+        q_next, v_next = kernel.advance(t, q, v, tau, h)
+        return PlantStep(q_next, v_next, no_multiplier, no_force)
+
+    return step, advance, "compiled"
 
 
 class _PeriodClock:
@@ -780,6 +889,7 @@ class _RealtimeLogs:
     def result(
         self,
         controller: Controller,
+        step: _Step,
         plant: Plant,
         times: FloatArray,
         task: Constraint,
@@ -808,15 +918,15 @@ class _RealtimeLogs:
         if status == "completed":
             n = self.rows
             t, q, v, z = stamps[n], self.q[n], self.v[n], self.z[n // self.substeps]
-            command, _ = controller.step(t, q, v, z)
+            command, _ = step(t, q, v, z)
             _, multiplier = plant.acceleration(t, q, v, command.tau)
             log.write(t, q, v, z, command, multiplier, plant.contact_force())
-        return _measure(log, plant, controller, task, status, message, config)
+        return _measure(log.stack(), plant, controller, task, status, message, config)
 
 
 def _paced(
-    controller: Controller,
-    plant: Plant,
+    step: _Step,
+    advance: _Advance,
     loop: _Loop,
     times: FloatArray,
     q: FloatArray,
@@ -832,7 +942,7 @@ def _paced(
     sampling instant, ``z + (substeps dt) z_dot``, then ``substeps`` plant steps under the
     held torque, each followed by the divergence check.
     """
-    step, advance, check_state = controller.step, plant.advance, loop.check
+    check_state = loop.check
     now = time.perf_counter
     stamps = times.tolist()
     substeps = logs.substeps
@@ -868,7 +978,7 @@ def _paced(
 
 
 def _allocations(
-    controller: Controller, plant: Plant, times: FloatArray, logs: _RealtimeLogs, steps: int
+    step: _Step, advance: _Advance, times: FloatArray, logs: _RealtimeLogs, steps: int
 ) -> dict[str, float]:
     """Bytes the controller's step and the period's plant steps allocate, under
     ``tracemalloc``, replaying the first ``steps`` periods from the logged states."""
@@ -895,7 +1005,7 @@ def _allocations(
             q, v, z = logs.q[i], logs.v[i], logs.z[k]
             tracemalloc.reset_peak()
             before = traced()[0]
-            command, z_dot = controller.step(stamps[i], q, v, z)
+            command, z_dot = step(stamps[i], q, v, z)
             z_next = z + held * z_dot
             control[k] = traced()[1] - before
             tau = command.tau
@@ -903,7 +1013,7 @@ def _allocations(
             tracemalloc.reset_peak()
             before = traced()[0]
             for j in range(substeps):
-                stepped = plant.advance(stamps[i + j], q, v, tau, dt)
+                stepped = advance(stamps[i + j], q, v, tau, dt)
                 q, v = stepped.q, stepped.v
             plant_peak[k] = traced()[1] - before
     finally:
@@ -928,7 +1038,7 @@ def format_realtime_table(summary: dict[str, Any]) -> str:
         f"{summary['robot']} ({summary['scenario']}), fine-motion controller against the wall "
         f"clock at {summary['rate_hz']:g} Hz for {summary['duration_s']:g} s: "
         f"{summary['periods']} periods of {summary['period_us']:g} us, "
-        f"{summary['plant_steps_per_period']} plant steps each",
+        f"{summary['plant_steps_per_period']} plant steps each, {summary['backend']} step",
         f"{'':<24} {'p50 [us]':>10} {'p99 [us]':>10} {'max [us]':>10}",
     ]
     for key, label in (

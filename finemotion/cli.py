@@ -9,6 +9,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from finemotion._compiled import BACKENDS
 from finemotion._strict_json import dumps
 from finemotion.bench import REALTIME_DURATION, REALTIME_RATE, REALTIME_ROBOT, STEP_STUDIES
 from finemotion.errors import ConfigError, FinemotionError
@@ -127,7 +128,9 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.realtime:
         return _bench_realtime(args)
-    given = [f"--{k}" for k in ("robot", "duration", "rate") if getattr(args, k) is not None]
+    given = [
+        f"--{k}" for k in ("robot", "duration", "rate", "backend") if getattr(args, k) is not None
+    ]
     if given:
         raise ConfigError(
             f"{given[0]} is an option of `finemotion bench --realtime`", name=given[0][2:]
@@ -156,6 +159,7 @@ def _bench_realtime(args: argparse.Namespace) -> int:
         REALTIME_ROBOT if args.robot is None else args.robot,
         rate=REALTIME_RATE if args.rate is None else args.rate,
         duration=REALTIME_DURATION if args.duration is None else args.duration,
+        backend="auto" if args.backend is None else args.backend,
     )
     summary = run.summary()
     print(dumps(summary, indent=2) if args.json else format_realtime_table(summary))
@@ -469,6 +473,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"--realtime: control rate [Hz] (default {REALTIME_RATE:g})",
     )
+    bench.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=None,
+        help="--realtime: the step, compiled where built (auto, the default), python or compiled",
+    )
     bench.set_defaults(run=_bench)
     return parser
 
@@ -477,6 +487,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``finemotion`` console script."""
     args = build_parser().parse_args(argv)
     _say_skipped_outputs()
+    if args.run in (_run, _reproduce, _campaign, _bench, _identify):
+        # Once, here, before any worker starts: without the compiled step, say so.
+        from finemotion._compiled import note_python_path, step_backend
+
+        if step_backend().startswith("python"):
+            note_python_path()
     try:
         return int(args.run(args))
     except FinemotionError as e:

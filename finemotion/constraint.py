@@ -503,16 +503,21 @@ class Constraint:
 
     def _omega_from(self, J_phi: FloatArray, condition: float, q: FloatArray) -> FloatArray:
         if not condition <= self._max_condition:
-            raise SingularConstraintError(
-                f"J2 is near singular at q = {q.tolist()}: |J_phi||J2^-1| = {condition:.3g} "
-                f"exceeds {self._max_condition:.3g} for q2 joints {self._partition}",
-                q=q.copy(),
-                condition_number=condition,
-                threshold=self._max_condition,
-                partition=self._partition,
-            )
+            raise self.singular_error(q, condition)
         Omega: FloatArray = np.linalg.solve(J_phi[:, self._q2], -J_phi[:, self._q1])
         return Omega
+
+    def singular_error(self, q: FloatArray, condition: float) -> SingularConstraintError:
+        """The error of a decomposition too ill-conditioned at ``q`` (``condition`` above
+        [`max_condition`][finemotion.Constraint.max_condition])."""
+        return SingularConstraintError(
+            f"J2 is near singular at q = {q.tolist()}: |J_phi||J2^-1| = {condition:.3g} "
+            f"exceeds {self._max_condition:.3g} for q2 joints {self._partition}",
+            q=q.copy(),
+            condition_number=condition,
+            threshold=self._max_condition,
+            partition=self._partition,
+        )
 
     def _q_matrix(self, Omega: FloatArray) -> FloatArray:
         Q = np.zeros((self._nv, self._nv - self._m))

@@ -25,6 +25,7 @@ __all__ = [
     "BaseParameters",
     "compute_base_parameters",
     "constrained_multiplier",
+    "indefinite_model_error",
     "joint_torque_regressor",
     "model_parameters",
     "parameter_names",
@@ -178,14 +179,20 @@ def constrained_multiplier(
     pin.nonLinearEffects(model, data, q, v)
     pin.forwardDynamics(model, data, tau, J, drift, 0.0)
     if not data.D.min() > 0.0:
-        raise IndefiniteModelError(
-            "the model's mass matrix is not positive definite (smallest LDL^T pivot "
-            f"{float(data.D.min()):.3g}): its parameters (a controller's estimate) are not a "
-            "physical arm",
-            q=q.copy(),
-            pivots=np.array(data.D),
-        )
+        raise indefinite_model_error(q, np.array(data.D))
     return np.array(data.lambda_c)
+
+
+def indefinite_model_error(q: FloatArray, pivots: FloatArray) -> IndefiniteModelError:
+    """The error of a mass matrix with the ``LDL^T`` pivots ``pivots`` at ``q``, not all
+    positive."""
+    return IndefiniteModelError(
+        "the model's mass matrix is not positive definite (smallest LDL^T pivot "
+        f"{float(pivots.min()):.3g}): its parameters (a controller's estimate) are not a "
+        "physical arm",
+        q=q.copy(),
+        pivots=pivots,
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -34,6 +34,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._compiled import BACKENDS, CompiledRun, compiled_run
+from finemotion._compiled import measure as measure_compiled
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
 from finemotion.controllers.controller import Command, Controller
@@ -83,6 +85,7 @@ def simulate(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     hardware: Hardware | None = None,
+    backend: str = "auto",
 ) -> SimulationResult:
     """Run ``controller`` against ``plant`` from ``(q0, v0)`` for ``duration`` seconds.
 
@@ -111,6 +114,14 @@ def simulate(
             ([`Hardware`][finemotion.Hardware]); sampled control with RK4 only. ``None`` (or a
             ``Hardware()`` with every effect off): the controller sees the true state and
             its torque is applied exactly.
+        backend: one of [`BACKENDS`][finemotion.BACKENDS]. ``"auto"``: the compiled step
+            where it covers the run (RK4 without hardware, a
+            [`FreePlant`][finemotion.FreePlant], the shipped controllers, stabilizers and
+            analytic surfaces), else the Python path; ``"python"``: the Python path, the
+            reference; ``"compiled"``: the compiled step, or a
+            [`ConfigError`][finemotion.ConfigError] that says why it does not apply. Both give
+            the same run (the tests hold them equal); ``result.config["backend"]`` says which
+            ran.
 
     Returns:
         A [`SimulationResult`][finemotion.SimulationResult]. A run that diverges, meets a singular
@@ -192,6 +203,10 @@ def simulate(
         )
     if hardware is not None and not hardware.active:
         hardware = None
+    if backend not in BACKENDS:
+        raise ConfigError(
+            f"backend must be one of {BACKENDS}, got {backend!r}", name="backend", value=backend
+        )
     if hardware is not None and (control_period is None or integrator != "rk4"):
         raise ConfigError(
             "hardware (sensing and actuation) needs sampled control integrated by RK4: give "
@@ -204,9 +219,22 @@ def simulate(
     measured = _measured_task(task, controller)
     _check_step(controller, plant, dt, control_period, integrator)
 
+    max_velocity = check.positive(max_velocity, "max_velocity")
+    compiled, why = (
+        (None, "")
+        if backend == "python"
+        else compiled_run(
+            plant, controller, integrator=integrator, hardware=hardware, max_velocity=max_velocity
+        )
+    )
+    if backend == "compiled" and compiled is None:
+        raise ConfigError(
+            f"backend='compiled' does not apply to this run: {why}", name="backend", value=backend
+        )
+
     times = np.arange(n_steps + 1) * dt
     sampled = control_period is not None
-    if integrator == "rk4":
+    if integrator == "rk4" and compiled is None:
         stage_times = times if sampled else np.concatenate([times, times[:-1] + 0.5 * dt])
         controller.prepare(stage_times[::substeps] if sampled else stage_times)
     log = _Log(robot.nq, robot.nv, controller, plant)
@@ -217,8 +245,15 @@ def simulate(
     devices = None
     if hardware is not None and control_period is not None:  # checked above: both or neither
         devices = HardwareLoop(hardware, robot, float(control_period), model=controller.model)
+    logs: dict[str, FloatArray] | None = None
     try:
-        if devices is not None:
+        if compiled is not None:
+            logs, ended = compiled.run(times, q, v, z, dt, substeps, sampled)
+            if bar is not None:  # the loop ran in one call: the bar fills at its end
+                bar.update(logs["t"].size - 1)
+            if ended is not None:
+                raise ended
+        elif devices is not None:
             loop.run_hardware(times, q, v, z, dt, substeps, log, bar, devices)
         elif integrator == "rk4" and sampled:
             loop.run_sampled(times, q, v, z, dt, substeps, log, bar)
@@ -244,10 +279,13 @@ def simulate(
         "q0": robot.as_configuration(q0, "q0").tolist(),
         "v0": None if v0 is None else np.asarray(v0, dtype=float).tolist(),
         "task": None if measured is None else repr(measured),
+        "backend": "python" if compiled is None else "compiled",
     }
     if hardware is not None:
         config["hardware"] = hardware.describe()
-    result = _measure(log, plant, controller, measured, status, message, config)
+    if logs is None:
+        logs = log.stack()
+    result = _measure(logs, plant, controller, measured, status, message, config, compiled)
     if devices is None:
         return result
     return dataclasses.replace(
@@ -706,16 +744,17 @@ def _progress(enabled: bool, total: int) -> Any:
 
 
 def _measure(
-    log: _Log,
+    logs: dict[str, FloatArray],
     plant: Plant,
     controller: Controller,
     task: Constraint | None,
     status: str,
     message: str,
     config: dict[str, Any],
+    compiled: CompiledRun | None = None,
 ) -> SimulationResult:
-    """Turn the logs into a result: desired states, constraint, clearance, V."""
-    logs = log.stack()
+    """Turn the logs into a result: desired states, constraint, clearance, V (the tool
+    point and the surface by the extension when the run was compiled)."""
     n = logs["t"].size
     robot = plant.robot
     t, q, v = logs["t"], logs["q"], logs["v"]
@@ -728,24 +767,31 @@ def _measure(
         joint_error = np.array(
             [kinematics.difference(a, b) for a, b in zip(q_desired, q, strict=True)]
         ).reshape(n, robot.nv)
-    x = np.zeros((n, 3))
-    xdot = np.zeros((n, 3))
-    x_desired = np.zeros((n, 3))
-    for i in range(n):
-        x_desired[i] = kinematics.position(q_desired[i])
-        x[i], xdot[i] = kinematics.velocity(q[i], v[i])
+    along = None if compiled is None else measure_compiled(plant, task, q, v, q_desired)
+    if along is not None:
+        x, xdot, x_desired = along["x"], along["xdot"], along["x_desired"]
+    else:
+        x = np.zeros((n, 3))
+        xdot = np.zeros((n, 3))
+        x_desired = np.zeros((n, 3))
+        for i in range(n):
+            x_desired[i] = kinematics.position(q_desired[i])
+            x[i], xdot[i] = kinematics.velocity(q[i], v[i])
     m = task.dim if task is not None else 0
     phi = np.zeros((n, m))
     phi_dot = np.zeros((n, m))
     clearance = np.zeros((n, m))
     if task is not None:
         # The surface per sample (value and gradient); the rest on the whole run at once.
-        theta = np.zeros((n, m))
-        G = np.zeros((n, m, 3))
-        evaluate = task.surface.evaluate
-        for i in range(n):
-            theta[i], G[i], _ = evaluate(x[i])
-        phi = theta - task.delta
+        if along is not None:
+            theta, G = along["theta"], along["G"]
+        else:
+            theta = np.zeros((n, m))
+            G = np.zeros((n, m, 3))
+            evaluate = task.surface.evaluate
+            for i in range(n):
+                theta[i], G[i], _ = evaluate(x[i])
+        phi = np.asarray(theta - task.delta, dtype=float)
         phi_dot = (G @ xdot[:, :, None])[:, :, 0]
         clearance = theta / np.sqrt(np.einsum("tij,tij->ti", G, G))
     V = controller.lyapunov(robot, q, logs["S"], logs["e"], logs["theta"])

@@ -36,7 +36,7 @@ def run() -> RealtimeRun:
 
 
 def simulated(run: RealtimeRun) -> fm.SimulationResult:
-    """``simulate`` on the scenario, step and period the real-time run used."""
+    """``simulate`` on the scenario, step, period and backend the real-time run used."""
     config = run.result.config
     scenario = load_study(run.scenario).scenario
     scenario = scenario.with_changes(
@@ -51,6 +51,7 @@ def simulated(run: RealtimeRun) -> fm.SimulationResult:
         q0=setup.q0,
         control_period=config["control_period"],
         task=setup.task,
+        backend=config["backend"],
     )
 
 
@@ -119,6 +120,7 @@ def test_the_tool_stays_in_the_band(run):
 
 
 def test_the_loop_computes_what_simulate_computes(run):
+    assert run.result.config["backend"] == "compiled"
     reference = simulated(run)
     for name in ("t", "q", "v", "tau", "controller_state", "lambda_hat", "u_cs", "S", "phi"):
         np.testing.assert_array_equal(getattr(run.result, name), getattr(reference, name))
@@ -147,7 +149,9 @@ def test_a_run_that_fails_ends_there_and_says_so(monkeypatch, error, status):
         return step(self, t, q, v, z)
 
     monkeypatch.setattr(FineMotionController, "step", failing)
-    run = realtime_loop("panda", rate=RATE, duration=DURATION, allocation_steps=5)
+    # The Python step, the one the patch makes fail.
+    run = realtime_loop("panda", rate=RATE, duration=DURATION, allocation_steps=5, backend="python")
+    assert run.result.config["backend"] == "python"
     assert run.periods == 50
     assert run.result.status == status
     assert "boom" in run.result.message

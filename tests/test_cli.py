@@ -104,7 +104,7 @@ def test_bench_json_reports_every_call_beside_pinocchio(capsys):
     assert main(["bench", "--json", "--robots", "paper_arm", "--min-time", "0.002"]) == 0
     results = json.loads(capsys.readouterr().out)
     entry = results["robots"]["paper_arm"]
-    calls = {k: v for k, v in entry.items() if isinstance(v, dict)}
+    calls = {k: v for k, v in entry.items() if isinstance(v, dict) and k != "compiled"}
     assert set(calls) == {
         "regressor",
         "slotine_li_regressor",
@@ -122,6 +122,20 @@ def test_bench_json_reports_every_call_beside_pinocchio(capsys):
     )
     assert entry["step_ratio"] == pytest.approx(entry["step_us"] / entry["pinocchio_floor_us"])
     assert entry["real_time_factor"] > 0.0
+    # The compiled step beside the Python one, against the same floors.
+    compiled = entry["compiled"]
+    for name in ("control_step", "plant_step"):
+        assert compiled[name]["pinocchio_us"] > 0.0
+        assert compiled[name]["ratio"] == pytest.approx(
+            compiled[name]["us"] / compiled[name]["pinocchio_us"]
+        )
+    assert compiled["step_us"] == pytest.approx(
+        compiled["control_step"]["us"] + compiled["plant_step"]["us"]
+    )
+    assert compiled["real_time_factor"] > 0.0
+    assert compiled["continuous_real_time_factor"] > 0.0
+    assert entry["continuous_real_time_factor"] > 0.0
+    assert results["step_backend"].startswith("compiled: ")
 
 
 def test_bench_table(capsys):

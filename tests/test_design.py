@@ -165,7 +165,9 @@ def test_simulate_warns_when_dt_is_beyond_the_fastest_loop(paper_task):
     )
     plant = fm.FreePlant(paper_task.robot)
     with pytest.warns(fm.UnstableGainWarning, match=r"RK4 step dt 0.01 s .* \(stabilizer") as w:
-        coarse = fm.simulate(plant, controller, duration=3.0, dt=0.01, q0=q0)
+        coarse = fm.simulate(plant, controller, duration=3.0, dt=0.01, q0=q0, backend="python")
+    with pytest.warns(fm.UnstableGainWarning, match=r"RK4 step dt 0.01 s"):
+        compiled = fm.simulate(plant, controller, duration=3.0, dt=0.01, q0=q0, backend="compiled")
     assert w[0].message.largest_stable == pytest.approx(2.785 / 5010.0)
     # It completes, and it is wrong: the band error is several millimetres (8.6 measured).
     assert coarse.completed
@@ -173,6 +175,13 @@ def test_simulate_warns_when_dt_is_beyond_the_fastest_loop(paper_task):
     assert band > 3e-3
     page = (REPO / "docs" / "theory.md").read_text()
     assert f"that run completes with an {1e3 * band:.2g} mm band error" in page
+    # The chatter makes the run's rounding matter: the compiled step's differs, as the page says.
+    other = compiled.outcome(settle_time=0.5).band_error_m
+    assert other > 3e-3
+    assert f"({1e3 * other:.2g} mm through the compiled step: the chatter amplifies" in page
+    start = np.abs(coarse.q[:11] - compiled.q[:11]).max()
+    assert start < 1e-15  # the same run at first (4.4e-16 measured) ...
+    assert np.abs(coarse.q - compiled.q).max() > 1e-3  # ... millimetres apart later
     # Sampled at 1 kHz the stabilizer is not warned about (its chatter is measured), and
     # dt = 0.5 ms continuous is inside the bound: neither warns (warnings are errors here).
     fm.simulate(plant, controller, duration=0.1, dt=5e-4, q0=q0)

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import sys
+import sysconfig
 import zipfile
 from pathlib import Path
 
@@ -104,24 +104,30 @@ def test_wheel_ships_the_paper_arm_and_loads_it_when_installed(tmp_path):
         check=True,
         capture_output=True,
     )
+    # -S: no site hooks, so that the checkout's editable install does not take the import;
+    # the wheel's folder first, then this environment's packages (pin's among them).
+    site = Path(sysconfig.get_paths()["purelib"])
+    paths = [str(target), str(site), *map(str, site.glob("cmeel.prefix/lib/python*/site-packages"))]
     code = (
+        f"import sys; sys.path[:0] = {paths!r}; "
         "import finemotion, pathlib; arm = finemotion.paper_arm(); "
         "print(pathlib.Path(finemotion.__file__).parent); print(arm.urdf_path); "
-        "print(arm.total_mass)"
+        "print(arm.total_mass); print(finemotion.step_backend().split(':')[0])"
     )
-    env = {**os.environ, "PYTHONPATH": str(target)}
     done = subprocess.run(
-        [sys.executable, "-c", code],
+        [sys.executable, "-S", "-c", code],
         capture_output=True,
         text=True,
         check=True,
-        env=env,
         cwd=tmp_path,
     )
-    package_dir, urdf, mass = done.stdout.split()
+    package_dir, urdf, mass, backend = done.stdout.split()
     assert Path(package_dir) == target / "finemotion"
     assert Path(urdf).is_relative_to(target)
     assert float(mass) == 17.0
+    # Built here with a compiler: the installed wheel carries the compiled step, and it loads.
+    assert [n for n in names if n.startswith("finemotion/_step.")]
+    assert backend == "compiled"
 
 
 @pytest.mark.slow

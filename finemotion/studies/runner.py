@@ -372,8 +372,10 @@ def run_study(
         {'fine_motion': 1, 'slotine_li': 0, 'computed_torque': 0}
     """
     from finemotion import __version__
+    from finemotion._compiled import note_python_path
 
     check_executor(executor, max_workers)
+    note_python_path()  # here, once: the workers that run the conditions stay quiet
     started = time.perf_counter()
     runs = list(study.runs())
     journal = None

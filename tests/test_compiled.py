@@ -1,0 +1,444 @@
+"""The compiled step (``finemotion._step``) against the Python reference.
+
+Every robot and every controller the extension covers: one control step and one plant
+step from the same state agree to 1e-12 (relative to the largest entry); whole runs,
+sampled and continuous, completed or ended early, agree in status, message and every
+logged array; a run it does not cover takes the Python path and says why.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import REPO, load, task_of
+
+import finemotion as fm
+from finemotion import _compiled
+from finemotion.studies import build_controller, build_plant, build_setup, load_study
+from finemotion.studies.zoo import ZOO_ARMS, zoo_toml
+
+STEP_TOLERANCE = 1e-12
+"""Per step, relative to the largest entry: the issue's bound. Measured: 6.7e-13 at most, on
+``z_dot`` when a perturbed estimate is off the consistent set (the projection's
+eigendecomposition, LAPACK's against Eigen's, divided by the 1 ms pull period); 5e-14 on the
+paper arm."""
+
+RUN_TOLERANCE = 3e-12
+"""Over a whole run, relative to the largest entry of each array. Measured: 1.3e-12 at most
+(``u_cs`` of a continuous run), 2.6e-13 on the others."""
+
+
+def test_the_compiled_step_is_built_here():
+    # CI installs with a compiler: the compiled path must be what these tests compare.
+    assert fm.step_backend().startswith("compiled: finemotion._step, on Pinocchio ")
+    assert _compiled._STEP is not None
+
+
+# ---------------------------------------------------------------------- the tasks
+
+
+def _zoo_setup(tmp_path_factory, name):
+    arm = next(a for a in ZOO_ARMS if a.name == name)
+    path = tmp_path_factory.mktemp(name) / f"{name}.toml"
+    path.write_text(zoo_toml(arm), encoding="utf-8")
+    study = load_study(path)
+    return study.scenario, build_setup(study.scenario)
+
+
+def _line_task(panda):
+    """The Panda's tool on the line where two planes meet (m = 2)."""
+    q_ref = panda.reference_configuration
+    x0 = panda.tool_position(q_ref)
+    delta = 0.01
+    line = fm.IntersectionSurface(
+        fm.PlaneSurface(x0 - [0.0, 0.0, delta], [0.0, 0.0, 1.0]),
+        fm.PlaneSurface(x0 - [0.0, delta, 0.0], [0.0, 1.0, 0.0]),
+    )
+    constraint = fm.Constraint(panda, line, delta)
+    # Along x, the slide on the first growth plane stays on the second one too.
+    path = fm.slide_on_plane(
+        line.surfaces[0], delta, x0, [1.0, 0.0, 0.0], speed=0.05, ramp_time=0.3
+    )
+    trajectory = fm.plan_on_surface(constraint, path, duration=1.0, q_guess=q_ref)
+    return constraint, trajectory
+
+
+@pytest.fixture(scope="module")
+def tasks(tmp_path_factory):
+    """(robot, constraint, trajectory, belief) per task: every surface kind, every robot
+    kind (2-DOF, 6-DOF, 7-DOF, continuous joints with a locked mimic finger)."""
+    out = {}
+    for name in ("paper_mirror", "ur5_dome_camera", "ur5_wavy_panel", "panda_pillar_nozzle"):
+        setup = build_setup(load_study(name).scenario)
+        out[name] = (setup.true_arm, setup.task, setup.trajectory, setup.model)
+    _, setup = _zoo_setup(tmp_path_factory, "awkward_arm")
+    out["awkward_arm"] = (setup.true_arm, setup.task, setup.trajectory, setup.model)
+    panda = load("panda")
+    constraint, trajectory = _line_task(panda)
+    out["panda_line"] = (panda, constraint, trajectory, panda.perturbed(mass_scale=0.9))
+    return out
+
+
+STABILIZERS = {
+    "none": lambda T: fm.NoStabilizer(),
+    "baumgarte": lambda T: fm.BaumgarteStabilizer(20.0, 30.0),
+    "pid": lambda T: fm.PIDStabilizer(400.0, 50.0, 40.0),
+    "sliding_mode": lambda T: fm.SlidingModeStabilizer(10.0, 50.0, 10.0, 0.01),
+    "sampled_sliding_mode": lambda T: fm.SampledSlidingModeStabilizer(10.0, 50.0, 10.0, T),
+    "sampled_sliding_mode_delay": lambda T: fm.SampledSlidingModeStabilizer(
+        10.0, 50.0, 10.0, T, delay_periods=2
+    ),
+}
+
+FINE_MOTION_OPTIONS = {
+    "designed": {},
+    "paper law": {"physically_consistent": False},
+    "initial multiplier": {"multiplier": "initial"},
+    "no adaptation": {"Gamma": 0.0},
+    "dead zone, sigma leakage": {"dead_zone": 0.01, "leakage": 0.5},
+    "e-modification": {"leakage": 0.5, "leakage_kind": "e"},
+}
+
+
+def _controllers(task):
+    _, constraint, trajectory, belief = task
+    T = 1e-3
+    for stabilizer, make in STABILIZERS.items():
+        yield (
+            f"fine_motion/{stabilizer}",
+            fm.FineMotionController(
+                belief, constraint, trajectory, control_period=T, stabilizer=make(T)
+            ),
+        )
+    for option, kwargs in FINE_MOTION_OPTIONS.items():
+        yield (
+            f"fine_motion/{option}",
+            fm.FineMotionController(belief, constraint, trajectory, control_period=T, **kwargs),
+        )
+    yield "slotine_li", fm.SlotineLiController(belief, trajectory, control_period=T)
+    yield (
+        "slotine_li/paper law",
+        fm.SlotineLiController(
+            belief, trajectory, control_period=T, physically_consistent=False, dead_zone=0.01
+        ),
+    )
+    yield "computed_torque", fm.ComputedTorqueController(belief, trajectory, control_period=T)
+
+
+def _scaled_error(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape
+    if a.size == 0:
+        return 0.0
+    if np.isnan(a).all() and np.isnan(b).all():
+        return 0.0
+    return float(np.abs(a - b).max() / max(1.0, float(np.abs(a).max())))
+
+
+STOPS = {
+    fm.IndefiniteModelError: "indefinite",
+    fm.SingularConstraintError: "singular",
+    fm.SurfaceSingularityError: "surface",
+}
+
+TASK_NAMES = (
+    "paper_mirror",
+    "ur5_dome_camera",
+    "ur5_wavy_panel",
+    "panda_pillar_nozzle",
+    "awkward_arm",
+    "panda_line",
+)
+
+
+@pytest.mark.parametrize("name", TASK_NAMES)
+def test_one_step_equals_the_python_step(tasks, name):
+    task = tasks[name]
+    robot, _, trajectory, _ = task
+    rng = np.random.default_rng(7)
+    plant = fm.FreePlant(robot, external_force=fm.Push([3.0, -2.0, 5.0], 0.0, 10.0))
+    worst = 0.0
+    seen = stopped = 0
+    for label, controller in _controllers(task):
+        compiled, why = _compiled.compiled_run(
+            plant, controller, integrator="rk4", hardware=None, max_velocity=1e3
+        )
+        assert compiled is not None, (label, why)
+        for t in (0.2, 0.7):
+            s = trajectory.evaluate(t)
+            q = robot.integrate(s.q, 0.005 * rng.standard_normal(robot.nv))
+            v = s.v + 0.05 * rng.standard_normal(robot.nv)
+            z = controller.init()
+            z = z * (1.0 + 0.2 * rng.standard_normal(z.size)) + 0.01 * rng.standard_normal(z.size)
+            controller.prepare([t])
+            try:
+                cmd, z_dot = controller.step(t, q, v, z)
+            except fm.FinemotionError as error:
+                # A perturbed estimate off the consistent set: both stop, for the same reason.
+                kind = STOPS[type(error)]
+                with pytest.raises(ValueError, match=f"the step stopped: {kind}$"):
+                    compiled.step(q, v, z, (s.q, s.v, s.a))
+                stopped += 1
+                continue
+            got = compiled.step(q, v, z, (s.q, s.v, s.a))
+            expected = (*cmd, z_dot)
+            for field, a, b in zip((*cmd._fields, "z_dot"), expected, got, strict=True):
+                error = _scaled_error(a, b)
+                assert error <= STEP_TOLERANCE, (name, label, t, field, error)
+                worst = max(worst, error)
+            tau = cmd.tau
+            stepped = plant.advance(t, q, v, tau, 5e-4)
+            q_next, v_next = compiled.advance(t, q, v, tau, 5e-4)
+            for a, b in ((stepped.q, q_next), (stepped.v, v_next)):
+                error = _scaled_error(a, b)
+                assert error <= STEP_TOLERANCE, (name, label, "plant", error)
+                worst = max(worst, error)
+            seen += 1
+    assert seen + stopped == 2 * (len(STABILIZERS) + len(FINE_MOTION_OPTIONS) + 3)
+    assert stopped <= 2, stopped
+    assert worst > 0.0  # two implementations, not one called twice
+
+
+# ---------------------------------------------------------------------- whole runs
+
+RUN_FIELDS = (
+    "t",
+    "q",
+    "v",
+    "tau",
+    "theta_hat",
+    "controller_state",
+    "S",
+    "tracking_error",
+    "lambda_hat",
+    "u_cs",
+    "condition_number",
+    "phi",
+    "phi_dot",
+    "clearance",
+    "x",
+    "x_desired",
+    "V",
+)
+
+
+def _both(plant, controller, **kwargs):
+    python = fm.simulate(plant, controller, backend="python", **kwargs)
+    compiled = fm.simulate(plant, controller, backend="compiled", **kwargs)
+    assert python.config.pop("backend") == "python"
+    assert compiled.config.pop("backend") == "compiled"
+    assert python.config == compiled.config
+    assert (python.status, python.message) == (compiled.status, compiled.message)
+    worst = 0.0
+    for field in RUN_FIELDS:
+        error = _scaled_error(getattr(python, field), getattr(compiled, field))
+        assert error <= RUN_TOLERANCE, (field, error)
+        worst = max(worst, error)
+    assert python.outcome(settle_time=0.1) == compiled.outcome(settle_time=0.1)
+    return python, worst
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "controller", "control_period"),
+    [
+        ("paper_claim", "fine_motion_sampled_sliding", 1e-3),
+        ("paper_claim", "fine_motion_baumgarte", 2e-3),
+        ("paper_claim", "slotine_li", 1e-3),
+        ("paper_claim", "computed_torque", 1e-3),
+        ("paper_claim", "fine_motion_sliding", None),
+    ],
+)
+def test_a_campaign_condition_runs_the_same(name, controller, control_period):
+    # The paper's campaign task with its 20 N push: sampled at 1 and 2 ms, and continuous.
+    changes = {"push.magnitude": 20.0, "truth.push_start": 0.5, "duration": 1.0}
+    if control_period is None:
+        changes |= {"dt": 2.5e-4}
+    study = load_study(name).with_changes({**changes, "control_period": control_period or 1e-3})
+    spec = study.controllers[controller]
+    scenario = study.scenario.with_changes(spec["set"])
+    setup = build_setup(scenario)
+    law = build_controller(spec["controller"], scenario, setup)
+    plant = build_plant(scenario, setup)
+    values = scenario.values[""]
+    python, _ = _both(
+        plant,
+        law,
+        duration=values["duration"],
+        dt=values["dt"],
+        q0=setup.q0,
+        control_period=control_period,
+    )
+    assert python.status == "completed"
+
+
+@pytest.mark.slow
+def test_the_robots_run_the_same(tasks):
+    for name in ("ur5_dome_camera", "panda_pillar_nozzle", "awkward_arm", "panda_line"):
+        robot, constraint, trajectory, belief = tasks[name]
+        controller = fm.FineMotionController(belief, constraint, trajectory, control_period=1e-3)
+        q0 = trajectory.evaluate(0.0).q
+        python, _ = _both(
+            fm.FreePlant(robot), controller, duration=0.3, dt=5e-4, q0=q0, control_period=1e-3
+        )
+        assert python.status == "completed", name
+
+
+def test_a_run_that_ends_early_ends_the_same():
+    # Divergence: a damping gain far beyond the held loop's bound.
+    task = task_of("paper_mirror")
+    setup = task.setup
+    with pytest.warns(fm.UnstableGainWarning):
+        controller = fm.FineMotionController(
+            setup.model, task.constraint, task.trajectory, control_period=1e-3, Kd=3e5
+        )
+    with pytest.warns(fm.UnstableGainWarning):
+        python, _ = _both(
+            fm.FreePlant(setup.true_arm),
+            controller,
+            duration=0.5,
+            dt=5e-4,
+            q0=setup.q0,
+            control_period=1e-3,
+        )
+    assert python.status == "diverged"
+    assert 0 < python.t.size < 1001
+
+
+def test_a_singular_decomposition_ends_the_same():
+    task = task_of("paper_mirror")
+    setup = task.setup
+    # A condition bound the task exceeds from its first step.
+    constraint = fm.Constraint(
+        setup.nominal,
+        task.constraint.surface,
+        task.constraint.delta,
+        partition=task.constraint.partition,
+        max_condition=1.01,
+    )
+    controller = fm.FineMotionController(
+        setup.model, constraint, task.trajectory, control_period=1e-3
+    )
+    python, _ = _both(
+        fm.FreePlant(setup.true_arm),
+        controller,
+        duration=0.2,
+        dt=5e-4,
+        q0=setup.q0,
+        control_period=1e-3,
+    )
+    assert python.status == "singular"
+    assert python.t.size == 0
+
+
+# ---------------------------------------------------------------------- what it does not cover
+
+
+def test_a_run_it_does_not_cover_takes_the_python_path():
+    task = task_of("paper_mirror")
+    setup = task.setup
+    controller = fm.FineMotionController(
+        setup.model, task.constraint, task.trajectory, control_period=1e-3
+    )
+    plant = fm.FreePlant(setup.true_arm, external_force=lambda t, x, xdot: np.zeros(3))
+    kwargs = {"duration": 0.05, "dt": 5e-4, "q0": setup.q0, "control_period": 1e-3}
+    result = fm.simulate(plant, controller, **kwargs)
+    assert result.config["backend"] == "python"
+    with pytest.raises(fm.ConfigError, match="external force other than a Push"):
+        fm.simulate(plant, controller, backend="compiled", **kwargs)
+    with pytest.raises(fm.ConfigError, match="integrator 'rk45' has no compiled step"):
+        fm.simulate(
+            fm.FreePlant(setup.true_arm),
+            controller,
+            backend="compiled",
+            integrator="rk45",
+            **kwargs,
+        )
+    with pytest.raises(fm.ConfigError, match=r"backend must be one of \('auto', 'python'"):
+        fm.simulate(fm.FreePlant(setup.true_arm), controller, backend="fast", **kwargs)
+    assert (
+        fm.simulate(fm.FreePlant(setup.true_arm), controller, **kwargs).config["backend"]
+        == "compiled"
+    )
+
+
+# ---------------------------------------------------------------------- without a compiler
+
+WITHOUT_COMPILER = """
+import sys
+sys.path[:0] = {paths!r}
+import finemotion as fm
+assert fm.__file__.startswith({wheel!r}), fm.__file__
+print(fm.step_backend())
+from finemotion.cli import main
+code = main(["run", "paper_mirror", "--out", {out!r}, "--quiet", "--executor", "local",
+             "--workers", "2"])
+import json, pathlib
+summary = json.loads((pathlib.Path({out!r}) / "summary.json").read_text())
+setup = fm.studies.build_setup(fm.studies.load_study("paper_mirror").scenario)
+law = fm.FineMotionController(setup.model, setup.task, setup.trajectory, control_period=1e-3)
+result = fm.simulate(fm.FreePlant(setup.true_arm), law, duration=0.1, dt=5e-4, q0=setup.q0,
+                     control_period=1e-3)
+print(code, [run["status"] for run in summary["runs"]], result.config["backend"])
+"""
+
+
+@pytest.mark.slow
+def test_without_a_compiler_it_installs_and_runs_on_the_python_path(tmp_path):
+    env = {**os.environ, "CXX": str(tmp_path / "no-such-compiler")}
+    built = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "-w", str(tmp_path), "-v"],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    )
+    output = (built.stdout + built.stderr).splitlines()
+    notes = [line.strip() for line in output if "finemotion: no C++ compiler" in line]
+    assert notes == [
+        "-- finemotion: no C++ compiler found: the compiled step is not built, and finemotion "
+        "runs on its Python path"
+    ], output[-60:]
+    (wheel,) = tmp_path.glob("finemotion-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert not [n for n in names if "_step" in n and not n.endswith(".py")]
+    assert "finemotion/urdf/planar_2dof.urdf" in names
+    unpacked = tmp_path / "wheel"
+    zipfile.ZipFile(wheel).extractall(unpacked)
+    # -S: no site-packages hooks, so that the checkout's editable install is not imported.
+    site = Path(sysconfig.get_paths()["purelib"])
+    paths = [
+        str(unpacked),
+        str(site),
+        *map(str, site.glob("cmeel.prefix/lib/python*/site-packages")),
+    ]
+    out = tmp_path / "out"
+    ran = subprocess.run(
+        [
+            sys.executable,
+            "-S",
+            "-c",
+            WITHOUT_COMPILER.format(paths=paths, wheel=str(unpacked), out=str(out)),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
+    assert ran.returncode == 0, ran.stderr[-3000:]
+    lines = ran.stdout.splitlines()
+    assert lines[0] == (
+        "python: the compiled step is not built (finemotion was installed without a C++ compiler)"
+    )
+    assert lines[-1] == "0 ['completed', 'completed', 'completed'] python"
+    said = [line for line in ran.stderr.splitlines() if "Python path" in line]
+    assert said == [f"finemotion: note: runs take the Python path: {lines[0][len('python: ') :]}"]
