@@ -19,16 +19,26 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 find_package(Python 3.10 COMPONENTS Interpreter Development.Module REQUIRED)
-# Where the build environment's packages put their headers and libraries: pin's cmeel
-# prefix (Pinocchio, Boost) and cmeel-eigen's (Eigen), and nanobind's CMake directory.
+# The cmeel prefix (site-packages/cmeel.prefix) that holds both Pinocchio's library and Eigen's
+# headers: the build environment's, where pip put pin and cmeel-eigen (an environment's own
+# pin, without Eigen, may come first on the path).
 execute_process(
-  COMMAND "${Python_EXECUTABLE}" -c "import pathlib, pinocchio; print(pathlib.Path(pinocchio.__file__).parents[4])"
-  OUTPUT_VARIABLE FINEMOTION_PIN_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+  COMMAND "${Python_EXECUTABLE}" -c [=[
+import pathlib, sys
+found = [pathlib.Path(p) / "cmeel.prefix" for p in sys.path if p]
+both = [p for p in found if (p / "include/eigen3/Eigen/Core").is_file()
+        and (p / "lib/libpinocchio_default.so").is_file()]
+print(both[0] if both else "", end="")
+]=]
+  OUTPUT_VARIABLE FINEMOTION_PIN_PREFIX COMMAND_ERROR_IS_FATAL ANY)
+if(NOT FINEMOTION_PIN_PREFIX)
+  message(FATAL_ERROR "finemotion: no cmeel prefix with both pin's Pinocchio and cmeel-eigen's Eigen on the build's Python path")
+endif()
+message(STATUS "finemotion: Pinocchio and Eigen from ${FINEMOTION_PIN_PREFIX}")
+set(FINEMOTION_EIGEN_INCLUDE "${FINEMOTION_PIN_PREFIX}/include/eigen3")
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c "import nanobind; print(nanobind.cmake_dir())"
   OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
-find_path(FINEMOTION_EIGEN_INCLUDE Eigen/Core PATH_SUFFIXES eigen3
-  HINTS "${FINEMOTION_PIN_PREFIX}/include" REQUIRED)
 find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(_step NB_STATIC NOMINSIZE src/step.cpp src/controller.cpp src/kinematics.cpp)

@@ -105,11 +105,7 @@ void Controller::fine_motion(const Vec &q, const Vec &v, const Vec &z, const Vec
     condition = smallest <= 1e-300 ? kInf : largest / smallest;
   }
   if (!(condition <= max_condition)) {
-    RunError e;
-    e.kind = "singular";
-    e.value = condition;
-    e.q = q;
-    throw e;
+    throw RunError("singular", condition, q);
   }
   Vec dq1(k), w(k);
   if (nq_is_nv) {
@@ -183,10 +179,7 @@ void Controller::fine_motion(const Vec &q, const Vec &v, const Vec &z, const Vec
   pinocchio::forwardDynamics(model, data, torque, J, drift, 0.0);
   PINOCCHIO_COMPILER_DIAGNOSTIC_POP
   if (!(data.D.minCoeff() > 0.0)) {
-    RunError e;
-    e.kind = "indefinite";
-    e.value = data.D.minCoeff();
-    e.q = q;
+    RunError e("indefinite", data.D.minCoeff(), q);
     e.pivots = data.D;
     throw e;
   }

@@ -299,10 +299,8 @@ class Run {
       if (s > speed) speed = s;
     }
     if (!(speed <= max_velocity_)) {
-      RunError e;
-      e.kind = "diverged";
+      RunError e("diverged", speed);
       e.time = t;
-      e.value = speed;
       throw e;
     }
   }

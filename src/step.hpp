@@ -14,6 +14,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace finemotion_step {
@@ -39,13 +40,17 @@ constexpr double kPseudoInertiaFloor = 1e-6;  // _consistent.PSEUDO_INERTIA_FLOO
 // What stopped a run, for finemotion/_compiled.py to raise the matching Python error.
 struct RunError {
   std::string kind;  // "diverged", "singular", "indefinite", "surface"
-  double time = kNaN;
   double value = kNaN;  // speed, condition number or smallest pivot
   Vec q;
+  double time = kNaN;
   Vec pivots;
   Vec3 x = Vec3::Zero();
   int component = -1;
   std::string reason;
+
+  RunError() = default;
+  RunError(std::string kind_, double value_, Vec q_ = Vec())
+      : kind(std::move(kind_)), value(value_), q(std::move(q_)) {}
 };
 
 // ------------------------------------------------------------------ surfaces
@@ -79,8 +84,7 @@ struct Surface {
           if (s.kind == 2) d = (s.projector * d).eval();
           const double rho = std::sqrt(d.dot(d));
           if (rho < 1e-12) {
-            RunError e;
-            e.kind = "surface";
+            RunError e("surface", kNaN);
             e.x = x;
             e.component = i;
             e.reason = s.kind == 1 ? "the point is at the sphere's centre"

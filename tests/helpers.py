@@ -48,6 +48,17 @@ def smallest_pseudo_inertia_eigenvalue(theta: np.ndarray, n_bodies: int) -> floa
     )
 
 
+def line_constraint(robot: fm.Robot, delta: float = 0.01) -> tuple[fm.Constraint, np.ndarray]:
+    """The tool on the line where two planes meet, ``delta`` from both (m = 2), and the tool's
+    position at the reference posture, on that line."""
+    x0 = robot.tool_position(robot.reference_configuration)
+    line = fm.IntersectionSurface(
+        fm.PlaneSurface(x0 - [0.0, 0.0, delta], [0.0, 0.0, 1.0]),
+        fm.PlaneSurface(x0 - [0.0, delta, 0.0], [0.0, 1.0, 0.0]),
+    )
+    return fm.Constraint(robot, line, delta), x0
+
+
 class Task(NamedTuple):
     """A robot, its task (the constraint on the growth surface) and the desired trajectory."""
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import REPO, load, task_of
+from helpers import REPO, line_constraint, load, task_of
 
 import finemotion as fm
 from finemotion import _compiled
@@ -54,20 +54,14 @@ def _zoo_setup(tmp_path_factory, name):
 
 def _line_task(panda):
     """The Panda's tool on the line where two planes meet (m = 2)."""
-    q_ref = panda.reference_configuration
-    x0 = panda.tool_position(q_ref)
-    delta = 0.01
-    line = fm.IntersectionSurface(
-        fm.PlaneSurface(x0 - [0.0, 0.0, delta], [0.0, 0.0, 1.0]),
-        fm.PlaneSurface(x0 - [0.0, delta, 0.0], [0.0, 1.0, 0.0]),
-    )
-    constraint = fm.Constraint(panda, line, delta)
+    constraint, x0 = line_constraint(panda)
     # Along x, the slide on the first growth plane stays on the second one too.
+    first = constraint.surface.surfaces[0]
     path = fm.slide_on_plane(
-        line.surfaces[0], delta, x0, [1.0, 0.0, 0.0], speed=0.05, ramp_time=0.3
+        first, constraint.delta, x0, [1.0, 0.0, 0.0], speed=0.05, ramp_time=0.3
     )
-    trajectory = fm.plan_on_surface(constraint, path, duration=1.0, q_guess=q_ref)
-    return constraint, trajectory
+    q_ref = panda.reference_configuration
+    return constraint, fm.plan_on_surface(constraint, path, duration=1.0, q_guess=q_ref)
 
 
 @pytest.fixture(scope="module")
@@ -291,6 +285,13 @@ def test_the_robots_run_the_same(tasks):
         assert python.status == "completed", name
 
 
+def _paper_runs(setup, controller, *, duration):
+    """`_both` on the paper arm's task, sampled at 1 kHz."""
+    plant = fm.FreePlant(setup.true_arm)
+    kwargs = {"dt": 5e-4, "q0": setup.q0, "control_period": 1e-3}
+    return _both(plant, controller, duration=duration, **kwargs)
+
+
 def test_a_run_that_ends_early_ends_the_same():
     # Divergence: a damping gain far beyond the held loop's bound.
     task = task_of("paper_mirror")
@@ -300,14 +301,7 @@ def test_a_run_that_ends_early_ends_the_same():
             setup.model, task.constraint, task.trajectory, control_period=1e-3, Kd=3e5
         )
     with pytest.warns(fm.UnstableGainWarning):
-        python, _ = _both(
-            fm.FreePlant(setup.true_arm),
-            controller,
-            duration=0.5,
-            dt=5e-4,
-            q0=setup.q0,
-            control_period=1e-3,
-        )
+        python, _ = _paper_runs(setup, controller, duration=0.5)
     assert python.status == "diverged"
     assert 0 < python.t.size < 1001
 
@@ -326,14 +320,7 @@ def test_a_singular_decomposition_ends_the_same():
     controller = fm.FineMotionController(
         setup.model, constraint, task.trajectory, control_period=1e-3
     )
-    python, _ = _both(
-        fm.FreePlant(setup.true_arm),
-        controller,
-        duration=0.2,
-        dt=5e-4,
-        q0=setup.q0,
-        control_period=1e-3,
-    )
+    python, _ = _paper_runs(setup, controller, duration=0.2)
     assert python.status == "singular"
     assert python.t.size == 0
 

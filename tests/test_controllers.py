@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import smallest_pseudo_inertia_eigenvalue, task_of
+from helpers import line_constraint, smallest_pseudo_inertia_eigenvalue, task_of
 
 import finemotion as fm
 
@@ -39,16 +39,11 @@ class LinePath(fm.CartesianPath):
 @pytest.fixture(scope="module")
 def panda_line_task(panda):
     """The Panda's tool on the line where two planes meet, 1 cm from both (m = 2)."""
-    q_ref = panda.reference_configuration
-    x0 = panda.tool_position(q_ref)
-    delta = 0.01
-    line = fm.IntersectionSurface(
-        fm.PlaneSurface(x0 - [0.0, 0.0, delta], [0.0, 0.0, 1.0]),
-        fm.PlaneSurface(x0 - [0.0, delta, 0.0], [0.0, 1.0, 0.0]),
-    )
-    constraint = fm.Constraint(panda, line, delta)
+    constraint, x0 = line_constraint(panda)
     path = LinePath(x0, [1.0, 0.0, 0.0], speed=0.05, ramp_time=0.3)
-    trajectory = fm.plan_on_surface(constraint, path, duration=1.0, q_guess=q_ref)
+    trajectory = fm.plan_on_surface(
+        constraint, path, duration=1.0, q_guess=panda.reference_configuration
+    )
     return type("Task", (), {"robot": panda, "constraint": constraint, "trajectory": trajectory})
 
 
