@@ -26,7 +26,7 @@ import logging
 import math
 import multiprocessing
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -106,7 +106,7 @@ def note_python_path() -> None:
     if _noted or _STEP is not None or multiprocessing.parent_process() is not None:
         return
     _noted = True
-    logging.getLogger("finemotion").warning("runs take the Python path: %s", _WHY)
+    logging.getLogger(__name__).warning("runs take the Python path: %s", _WHY)
 
 
 def step_backend() -> str:
@@ -187,7 +187,7 @@ def _controller_spec(controller: Controller) -> tuple[dict[str, Any] | None, str
         return spec, ""
     if kind not in (FineMotionController, SlotineLiController):
         return None, f"the controller {kind.__name__} has no compiled step"
-    assert isinstance(controller, FineMotionController | SlotineLiController)
+    controller = cast(FineMotionController | SlotineLiController, controller)
     consistent, robust = controller._consistent, controller._robust
     spec |= {
         "Kd": controller.config.Kd,
@@ -298,10 +298,6 @@ class CompiledRun:
         )
         error = self._error(logs.pop("error"))
         n = logs["t"].size
-        controller = self.controller
-        logs["theta"] = np.array(controller.theta_hat(logs["z"]), dtype=float).reshape(
-            n, controller.num_parameters
-        )
         logs["plant_lam"] = np.zeros((n, self.plant.multiplier_size))
         logs["contact"] = np.zeros((n, 3))
         return logs, error
@@ -319,14 +315,13 @@ class CompiledRun:
                 time=t,
                 reason="runaway velocity" if math.isfinite(speed) else "non-finite state",
             )
-        if kind == "singular":
-            constraint = self.controller.constraint
-            assert constraint is not None
-            return constraint.singular_error(np.array(found["q"]), float(found["value"]))
         if kind == "indefinite":
             return indefinite_model_error(np.array(found["q"]), np.array(found["pivots"]))
-        # A surface without a gradient at the tool point: its member says so.
-        surface = self.controller.constraint.surface  # type: ignore[union-attr]
+        # Only the fine-motion law stops for its constraint: singular, or no surface gradient.
+        constraint = cast(Constraint, self.controller.constraint)
+        if kind == "singular":
+            return constraint.singular_error(np.array(found["q"]), float(found["value"]))
+        surface = constraint.surface
         members = surface.surfaces if isinstance(surface, IntersectionSurface) else (surface,)
         flat = [s for member in members for s in _flatten(member)]
         return SurfaceSingularityError(

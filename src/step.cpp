@@ -121,18 +121,21 @@ Stabilizer stabilizer_of(const nb::dict &d) {
 struct Log {
   long count = 0;
   Vec t, cond;
-  RowMat q, v, z, tau, S, e, lam, u;
+  RowMat q, v, z, theta, tau, S, e, lam, u;
 
-  Log(long rows, int nq, int nv, int nz, int k, int m)
-      : t(rows), cond(rows), q(rows, nq), v(rows, nv), z(rows, nz), tau(rows, nv), S(rows, nv),
-        e(rows, k), lam(rows, m), u(rows, m) {}
+  Log(long rows, int nq, int nv, int nz, int p, int k, int m)
+      : t(rows), cond(rows), q(rows, nq), v(rows, nv), z(rows, nz), theta(rows, p),
+        tau(rows, nv), S(rows, nv), e(rows, k), lam(rows, m), u(rows, m) {}
 
-  void write(double time, const Vec &q_, const Vec &v_, const Vec &z_, const Command &c) {
+  // A sample: the state, the controller's state and the estimate its law uses, the command.
+  void write(double time, const Vec &q_, const Vec &v_, const Vec &z_, const Vec &theta_,
+             const Command &c) {
     const long i = count++;
     t[i] = time;
     q.row(i) = q_.transpose();
     v.row(i) = v_.transpose();
     if (z.cols()) z.row(i) = z_.transpose();
+    if (theta.cols()) theta.row(i) = theta_.transpose();
     tau.row(i) = c.tau.transpose();
     S.row(i) = c.S.transpose();
     if (e.cols()) e.row(i) = c.e.transpose();
@@ -236,7 +239,7 @@ class Run {
                const RowMat &a_d) {
     const long n = times.size() - 1;
     const Controller &c = controller_;
-    Log log(n + 1, plant_.model.nq, c.nv, c.nz, c.kind == 0 ? c.nv - c.m : c.nv,
+    Log log(n + 1, plant_.model.nq, c.nv, c.nz, c.p, c.kind == 0 ? c.nv - c.m : c.nv,
             c.kind == 0 ? c.m : 0);
     RunError error;
     bool failed = false;
@@ -258,6 +261,7 @@ class Run {
     out["q"] = RowMat(log.q.topRows(k));
     out["v"] = RowMat(log.v.topRows(k));
     out["z"] = RowMat(log.z.topRows(k));
+    out["theta"] = RowMat(log.theta.topRows(k));
     out["tau"] = RowMat(log.tau.topRows(k));
     out["S"] = RowMat(log.S.topRows(k));
     out["e"] = RowMat(log.e.topRows(k));
@@ -286,6 +290,19 @@ class Run {
   Controller controller_;
   std::unique_ptr<Tool> controller_tool_, plant_tool_;
   double max_velocity_ = 1e3;
+  Vec last_z_, last_theta_;
+  bool have_last_ = false;
+
+  // theta_hat(z), the estimate the law uses (Controller.theta_hat), once per distinct z: in a
+  // sampled run z changes once a period.
+  const Vec &estimate(const Vec &z) {
+    if (!have_last_ || z.size() != last_z_.size() || z != last_z_) {
+      last_z_ = z;
+      last_theta_ = controller_.theta_hat(z);
+      have_last_ = true;
+    }
+    return last_theta_;
+  }
 
   void check(double t, const Vec &v) const {
     // np.abs(v).max(): a NaN anywhere makes the speed NaN.
@@ -326,7 +343,7 @@ class Run {
         z = z + period * z_dot;
       }
       plant_.advance(t, q, v, cmd.tau, h, q_next, v_next);
-      log.write(t, q, v, z_now, cmd);
+      log.write(t, q, v, z_now, estimate(z_now), cmd);
       check(times[k + 1], v_next);
       q.swap(q_next);
       v.swap(v_next);
@@ -335,7 +352,7 @@ class Run {
       Vec ignored;
       desired(n / substeps, cmd, ignored, q, v, z);
     }
-    log.write(times[n], q, v, z, cmd);
+    log.write(times[n], q, v, z, estimate(z), cmd);
   }
 
   void run_continuous(const Vec &times, Vec q, Vec v, Vec z, double h, const RowMat &q_d,
@@ -364,7 +381,7 @@ class Run {
       const double t = times[k];
       if (k) control(k, q, v, z, cmd, z_dot);
       const Vec a1 = plant_.acceleration(t, q, v, cmd.tau);
-      log.write(t, q, v, z, cmd);
+      log.write(t, q, v, z, estimate(z), cmd);
       const long mid = n + 1 + k;
       Vec dq2, dv2, dz2, dq3, dv3, dz3, dq4, dv4, dz4;
       rate(t + half, mid, plant_.integrate(q, half * v), v + half * a1, z + half * z_dot, dq2,
@@ -383,7 +400,7 @@ class Run {
       check(times[k + 1], v);
     }
     control(n, q, v, z, cmd, z_dot);
-    log.write(times[n], q, v, z, cmd);
+    log.write(times[n], q, v, z, estimate(z), cmd);
   }
 };
 

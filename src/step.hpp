@@ -325,6 +325,12 @@ struct Controller {
 
   explicit Controller(const Model &m_) : model(m_), data(model) {}
 
+  // Controller.theta_hat: the estimate the law uses, from the state z (empty when p = 0).
+  Vec theta_hat(const Vec &z) const {
+    if (p == 0) return Vec();
+    return consistent.on ? consistent.project(z.head(p)) : Vec(z.head(p));
+  }
+
   void regressor(const Vec &q, const Vec &v, const Vec &v_r, const Vec &a_r, Mat &Y);
 
   Vec error(const Vec &q, const Vec &q_d);
