@@ -38,6 +38,7 @@ from finemotion.controllers.fine_motion import FineMotionController
 from finemotion.controllers.slotine_li import SlotineLiController
 from finemotion.dynamics import indefinite_model_error
 from finemotion.errors import (
+    ConfigError,
     FinemotionError,
     SimulationDivergedError,
     SurfaceSingularityError,
@@ -60,7 +61,7 @@ from finemotion.surfaces import (
     WaveSurface,
 )
 
-__all__ = ["BACKENDS", "CompiledRun", "compiled_run", "step_backend"]
+__all__ = ["BACKENDS", "CompiledRun", "choose_backend", "compiled_run", "step_backend"]
 
 BACKENDS = ("auto", "python", "compiled")
 """What [`simulate`][finemotion.simulate]'s ``backend`` accepts: the compiled step where it
@@ -267,7 +268,7 @@ class CompiledRun:
     ) -> tuple[Any, ...]:
         """One control step at ``(q, v, z)`` with the desired ``(q_d, v_d, a_d)``:
         ``(tau, lambda_hat, u_cs, S, tracking_error, condition_number, z_dot)``."""
-        return tuple(self.kernel.step(q, v, z, *desired))
+        return self.kernel.step(q, v, z, *desired)
 
     def advance(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
@@ -308,12 +309,8 @@ class CompiledRun:
             return None
         kind = found["kind"]
         if kind == "diverged":
-            t, speed = float(found["time"]), float(found["value"])
-            return SimulationDivergedError(
-                f"the run diverged at t = {t:.6g} s: joint speed {speed:.3g} rad/s "
-                f"(limit {self.max_velocity:g} rad/s)",
-                time=t,
-                reason="runaway velocity" if math.isfinite(speed) else "non-finite state",
+            return SimulationDivergedError.joint_speed(
+                float(found["time"]), float(found["value"]), self.max_velocity
             )
         if kind == "indefinite":
             return indefinite_model_error(np.array(found["q"]), np.array(found["pivots"]))
@@ -321,15 +318,12 @@ class CompiledRun:
         constraint = cast(Constraint, self.controller.constraint)
         if kind == "singular":
             return constraint.singular_error(np.array(found["q"]), float(found["value"]))
-        surface = constraint.surface
-        members = surface.surfaces if isinstance(surface, IntersectionSurface) else (surface,)
-        flat = [s for member in members for s in _flatten(member)]
-        return SurfaceSingularityError(
-            flat[int(found["component"])], np.array(found["x"]), str(found["reason"])
-        )
+        member = _flatten(constraint.surface)[int(found["component"])]
+        return SurfaceSingularityError(member, np.array(found["x"]), str(found["reason"]))
 
 
 def _flatten(surface: Surface) -> list[Surface]:
+    """The surfaces of one component each, in the order of ``_surface_spec``'s parts."""
     if isinstance(surface, IntersectionSurface):
         return [s for member in surface.surfaces for s in _flatten(member)]
     return [surface]
@@ -361,6 +355,38 @@ def compiled_run(
     spec["max_velocity"] = float(max_velocity)
     kernel = _STEP.Run(plant.robot.model, controller.model.model, spec)
     return CompiledRun(plant, controller, float(max_velocity), kernel), ""
+
+
+def choose_backend(
+    backend: str,
+    plant: Plant,
+    controller: Controller,
+    *,
+    integrator: str,
+    hardware: object,
+    max_velocity: float,
+) -> CompiledRun | None:
+    """The compiled loop that ``backend`` (one of `BACKENDS`) gives this run, or ``None`` for
+    the Python path.
+
+    Raises:
+        ConfigError: an unknown backend, or ``"compiled"`` for a run it does not cover
+            (the message says why).
+    """
+    if backend not in BACKENDS:
+        raise ConfigError(
+            f"backend must be one of {BACKENDS}, got {backend!r}", name="backend", value=backend
+        )
+    if backend == "python":
+        return None
+    compiled, why = compiled_run(
+        plant, controller, integrator=integrator, hardware=hardware, max_velocity=max_velocity
+    )
+    if compiled is None and backend == "compiled":
+        raise ConfigError(
+            f"backend='compiled' does not apply to this run: {why}", name="backend", value=backend
+        )
+    return compiled
 
 
 def measure(

@@ -10,6 +10,7 @@ p99 and max, overruns, garbage collections and allocations of a 1 kHz loop.
 from __future__ import annotations
 
 import gc
+import itertools
 import math
 import platform
 import time
@@ -246,8 +247,13 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
         out["compiled_unavailable"] = why
         return out
     desired = (s.q, s.v, s.a)
+    # Two estimates in turn: the compiled law projects an estimate once and reuses it for the
+    # same z, which a run never asks twice in a row.
+    other = z.copy()
+    other[0] *= 1.0 + 1e-9
+    states = itertools.cycle((z, other))
     compiled_control = time_pair(
-        lambda: compiled.step(q, v, z, desired), floor_control, min_time=min_time
+        lambda: compiled.step(q, v, next(states), desired), floor_control, min_time=min_time
     )
     compiled_plant = time_pair(
         lambda: compiled.advance(t, q, v, tau, 1e-3), bare_plant, min_time=min_time
@@ -719,7 +725,6 @@ def realtime_loop(
     plant = build_plant(scenario, setup)
     _check_step(controller, plant, dt, period, "rk4")
     times = np.arange(periods * substeps + 1) * dt
-    controller.prepare(times[::substeps])
     step, advance, used = _realtime_step(controller, plant, times[::substeps], backend)
     loop = _Loop(plant, controller, max_velocity=1e3)
     q = plant.robot.as_configuration(setup.q0, "q0")
@@ -794,21 +799,14 @@ def _realtime_step(
     The compiled ones take the same values and give the same results as
     ``controller.step`` and ``plant.advance`` (tests/test_compiled.py holds them equal).
     """
-    from finemotion._compiled import BACKENDS, compiled_run
+    from finemotion._compiled import choose_backend
     from finemotion.plants.plant import PlantStep
 
-    if backend not in BACKENDS:
-        raise ConfigError(
-            f"backend must be one of {BACKENDS}, got {backend!r}", name="backend", value=backend
-        )
-    compiled, why = (
-        (None, "")
-        if backend == "python"
-        else compiled_run(plant, controller, integrator="rk4", hardware=None, max_velocity=1e3)
+    compiled = choose_backend(
+        backend, plant, controller, integrator="rk4", hardware=None, max_velocity=1e3
     )
     if compiled is None:
-        if backend == "compiled":
-            raise ConfigError(f"backend='compiled' does not apply: {why}", name="backend")
+        controller.prepare(instants)
         return controller.step, plant.advance, "python"
     samples = controller.trajectory.sample(instants)
     desired = {float(t): (samples.q[i], samples.v[i], samples.a[i]) for i, t in enumerate(instants)}

@@ -8,6 +8,7 @@ the values that caused it as attributes, so that a caller can act on them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 
 __all__ = [
@@ -455,6 +456,17 @@ class SimulationDivergedError(FinemotionError):
         super().__init__(message)
         self.time = time
         self.reason = reason
+
+    @classmethod
+    def joint_speed(cls, time: float, speed: float, limit: float) -> SimulationDivergedError:
+        """The error of a joint speed ``speed`` beyond ``limit`` [rad/s] (or not finite) at
+        ``time`` [s]: the simulation's divergence check, on either path."""
+        return cls(
+            f"the run diverged at t = {time:.6g} s: joint speed {speed:.3g} rad/s "
+            f"(limit {limit:g} rad/s)",
+            time=time,
+            reason="runaway velocity" if math.isfinite(speed) else "non-finite state",
+        )
 
 
 class MetricNotMeasuredError(FinemotionError):

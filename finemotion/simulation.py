@@ -24,7 +24,6 @@ its contact and band metrics are not measured and its outcome is never a success
 from __future__ import annotations
 
 import dataclasses
-import math
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -34,7 +33,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
-from finemotion._compiled import BACKENDS, CompiledRun, compiled_run
+from finemotion._compiled import CompiledRun, choose_backend
 from finemotion._compiled import measure as measure_compiled
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
@@ -203,10 +202,6 @@ def simulate(
         )
     if hardware is not None and not hardware.active:
         hardware = None
-    if backend not in BACKENDS:
-        raise ConfigError(
-            f"backend must be one of {BACKENDS}, got {backend!r}", name="backend", value=backend
-        )
     if hardware is not None and (control_period is None or integrator != "rk4"):
         raise ConfigError(
             "hardware (sensing and actuation) needs sampled control integrated by RK4: give "
@@ -214,23 +209,19 @@ def simulate(
             f"integrator={integrator!r})",
             name="hardware",
         )
+    max_velocity = check.positive(max_velocity, "max_velocity")
+    compiled = choose_backend(
+        backend,
+        plant,
+        controller,
+        integrator=integrator,
+        hardware=hardware,
+        max_velocity=max_velocity,
+    )
     q = robot.as_configuration(q0, "q0")
     v = np.zeros(robot.nv) if v0 is None else check.vector(v0, robot.nv, "v0").copy()
     measured = _measured_task(task, controller)
     _check_step(controller, plant, dt, control_period, integrator)
-
-    max_velocity = check.positive(max_velocity, "max_velocity")
-    compiled, why = (
-        (None, "")
-        if backend == "python"
-        else compiled_run(
-            plant, controller, integrator=integrator, hardware=hardware, max_velocity=max_velocity
-        )
-    )
-    if backend == "compiled" and compiled is None:
-        raise ConfigError(
-            f"backend='compiled' does not apply to this run: {why}", name="backend", value=backend
-        )
 
     times = np.arange(n_steps + 1) * dt
     sampled = control_period is not None
@@ -490,12 +481,7 @@ class _Loop:
     def check(self, t: float, q: FloatArray, v: FloatArray) -> None:
         speed = float(np.abs(v).max())
         if not speed <= self.max_velocity:
-            raise SimulationDivergedError(
-                f"the run diverged at t = {t:.6g} s: joint speed {speed:.3g} rad/s "
-                f"(limit {self.max_velocity:g} rad/s)",
-                time=t,
-                reason="runaway velocity" if math.isfinite(speed) else "non-finite state",
-            )
+            raise SimulationDivergedError.joint_speed(t, speed, self.max_velocity)
 
     def held_step(
         self,

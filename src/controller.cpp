@@ -53,7 +53,7 @@ void Controller::slotine_li(const Vec &q, const Vec &v, const Vec &z, const Vec 
   const Vec s = v - v_r;
   Mat Y_rb;
   regressor(q, v, v_r, a_r, Y_rb);
-  const Vec theta = consistent.on ? consistent.project(z) : z;
+  const Vec &theta = theta_hat(z);
   cmd.tau = (Y_rb * theta.head(n10) + v_r.cwiseProduct(theta.tail(nv))) - Kd.cwiseProduct(s);
   cmd.lambda_hat.resize(0);
   cmd.u_cs.resize(0);
@@ -151,7 +151,7 @@ void Controller::fine_motion(const Vec &q, const Vec &v, const Vec &z, const Vec
   phi_dot = J * v;
   gamma = Jdot * v;
   const Vec S = v - v_r;
-  const Vec used = consistent.on ? consistent.project(z.head(p)) : Vec(z.head(p));
+  const Vec &used = theta_hat(z);
   const Vec theta_rb = used.head(n10), theta_b = used.tail(nv);
   Mat Y_rb;
   regressor(q, v, v_r, a_r, Y_rb);

@@ -290,19 +290,6 @@ class Run {
   Controller controller_;
   std::unique_ptr<Tool> controller_tool_, plant_tool_;
   double max_velocity_ = 1e3;
-  Vec last_z_, last_theta_;
-  bool have_last_ = false;
-
-  // theta_hat(z), the estimate the law uses (Controller.theta_hat), once per distinct z: in a
-  // sampled run z changes once a period.
-  const Vec &estimate(const Vec &z) {
-    if (!have_last_ || z.size() != last_z_.size() || z != last_z_) {
-      last_z_ = z;
-      last_theta_ = controller_.theta_hat(z);
-      have_last_ = true;
-    }
-    return last_theta_;
-  }
 
   void check(double t, const Vec &v) const {
     // np.abs(v).max(): a NaN anywhere makes the speed NaN.
@@ -343,7 +330,7 @@ class Run {
         z = z + period * z_dot;
       }
       plant_.advance(t, q, v, cmd.tau, h, q_next, v_next);
-      log.write(t, q, v, z_now, estimate(z_now), cmd);
+      log.write(t, q, v, z_now, controller_.theta_hat(z_now), cmd);
       check(times[k + 1], v_next);
       q.swap(q_next);
       v.swap(v_next);
@@ -352,7 +339,7 @@ class Run {
       Vec ignored;
       desired(n / substeps, cmd, ignored, q, v, z);
     }
-    log.write(times[n], q, v, z, estimate(z), cmd);
+    log.write(times[n], q, v, z, controller_.theta_hat(z), cmd);
   }
 
   void run_continuous(const Vec &times, Vec q, Vec v, Vec z, double h, const RowMat &q_d,
@@ -381,7 +368,7 @@ class Run {
       const double t = times[k];
       if (k) control(k, q, v, z, cmd, z_dot);
       const Vec a1 = plant_.acceleration(t, q, v, cmd.tau);
-      log.write(t, q, v, z, estimate(z), cmd);
+      log.write(t, q, v, z, controller_.theta_hat(z), cmd);
       const long mid = n + 1 + k;
       Vec dq2, dv2, dz2, dq3, dv3, dz3, dq4, dv4, dz4;
       rate(t + half, mid, plant_.integrate(q, half * v), v + half * a1, z + half * z_dot, dq2,
@@ -400,7 +387,7 @@ class Run {
       check(times[k + 1], v);
     }
     control(n, q, v, z, cmd, z_dot);
-    log.write(times[n], q, v, z, estimate(z), cmd);
+    log.write(times[n], q, v, z, controller_.theta_hat(z), cmd);
   }
 };
 

@@ -322,13 +322,22 @@ struct Controller {
   Surface surface;
   double delta = 0.0, max_condition = kInf;
   Tool *tool = nullptr;
+  Vec theta_of_, theta_;  // theta_hat's last z[:p] and its estimate
+  bool theta_cached_ = false;
 
   explicit Controller(const Model &m_) : model(m_), data(model) {}
 
   // Controller.theta_hat: the estimate the law uses, from the state z (empty when p = 0).
-  Vec theta_hat(const Vec &z) const {
-    if (p == 0) return Vec();
-    return consistent.on ? consistent.project(z.head(p)) : Vec(z.head(p));
+  // Projected once per distinct estimate: the law's step and the log's sample of the same z
+  // share it (the reference is good until the next call).
+  const Vec &theta_hat(const Vec &z) {
+    const auto raw = z.head(p);
+    if (!theta_cached_ || raw != theta_of_) {
+      theta_of_ = raw;
+      theta_ = consistent.on ? consistent.project(theta_of_) : theta_of_;
+      theta_cached_ = true;
+    }
+    return theta_;
   }
 
   void regressor(const Vec &q, const Vec &v, const Vec &v_r, const Vec &a_r, Mat &Y);
