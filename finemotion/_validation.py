@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from finemotion.errors import ConfigError, InvalidArrayError
 
 FloatArray = NDArray[np.floating[Any]]
+IndexArray = NDArray[np.intp]
 
 
 def _as_vector(x: ArrayLike, size: int, name: str) -> FloatArray:

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._ties import first_of_nearest
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError, ProjectionError, SingularConstraintError
 from finemotion.kinematics import solve_newton
@@ -35,6 +36,10 @@ __all__ = ["DEFAULT_MAX_CONDITION", "Constraint", "ConstraintState"]
 
 DEFAULT_MAX_CONDITION = 1e6
 """Largest ``|J_phi| |J2^{-1}|`` before the decomposition counts as singular."""
+
+ROUNDING_SINGULAR = 1e12
+"""A ``|J_phi| |J2^{-1}|`` beyond which ``J2`` is singular to rounding: the sign of its
+determinant is rounding's, so the partition choice treats it as singular."""
 
 
 @dataclass(frozen=True)
@@ -250,7 +255,9 @@ class Constraint:
 
         A candidate whose ``det J2`` changes sign between configurations passes through a
         singular ``J2`` on the way (however well conditioned the samples are): its worst
-        condition is ``inf``.
+        condition is ``inf``; so is one singular to rounding (a condition above
+        :data:`ROUNDING_SINGULAR`) at any configuration, whose sign of ``det J2`` rounding
+        decides.
         """
         qs = [check.vector(q, self._robot.nq, "configuration") for q in configurations]
         if not qs:
@@ -259,15 +266,21 @@ class Constraint:
         worst = {}
         for combo in itertools.combinations(range(self._nv), self._m):
             columns = list(combo)
+            conditions = [_condition(J, columns) for J in jacobians]
             signs = {bool(np.linalg.det(J[:, columns]) > 0.0) for J in jacobians}
             worst[combo] = (
-                math.inf if len(signs) > 1 else max(_condition(J, columns) for J in jacobians)
+                math.inf
+                if len(signs) > 1 or max(conditions) > ROUNDING_SINGULAR
+                else max(conditions)
             )
         return worst
 
     def choose_partition(self, configurations: Iterable[ArrayLike]) -> tuple[int, ...]:
         """Fix the partition: the ``m`` joints whose ``J2`` is best conditioned over the
-        configurations (the smallest worst-case ``|J_phi| |J2^{-1}|``).
+        configurations (the smallest worst-case ``|J_phi| |J2^{-1}|``). Conditions within
+        a relative 1e-9 of the smallest are a tie, which goes to the first candidate in
+        joint order (``itertools.combinations`` of the velocity indices), so that rounding
+        cannot flip the choice.
 
         Theory: [the partition choice][the-partition-choice].
 
@@ -281,7 +294,8 @@ class Constraint:
         if self._partition is not None:
             return self._partition
         worst = self.partition_conditions(configurations)
-        best = min(worst, key=lambda combo: worst[combo])
+        combos = list(worst)
+        best = combos[first_of_nearest([worst[combo] for combo in combos])]
         if not worst[best] <= self._max_condition:
             raise SingularConstraintError(
                 f"every choice of q2 joints is singular somewhere on the configurations given "

@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
-from finemotion._validation import FloatArray
+from finemotion._validation import FloatArray, IndexArray
 from finemotion.errors import IndefiniteModelError
 
 __all__ = [
@@ -217,8 +217,8 @@ class BaseParameters:
         singular_values: the stacked regressor's singular values (descending).
     """
 
-    independent: FloatArray
-    dependent: FloatArray
+    independent: IndexArray
+    dependent: IndexArray
     beta: FloatArray
     null_space: FloatArray
     names: tuple[str, ...]

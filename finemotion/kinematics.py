@@ -130,6 +130,11 @@ class ToolKinematics:
         return pin.difference(self.model, q0, q1)
 
 
+BACKTRACKS = 30
+"""How many times [`solve_newton`][finemotion.solve_newton] halves a step that does not
+decrease the residual (down to ``2^-30`` of the Newton step)."""
+
+
 @dataclass(frozen=True)
 class NewtonResult:
     """What [`solve_newton`][finemotion.solve_newton] ended with.
@@ -182,6 +187,13 @@ def solve_newton(
         polish: go on after convergence while the residual still decreases (and the
             posture term has settled), to reach rounding level.
 
+    Until the residual is within ``tolerance``, a step that does not decrease ``|e|`` is
+    halved until it does (at most :data:`BACKTRACKS` times; the last half-step is taken
+    anyway). Full steps from far away, or from a singular start, would make the iteration
+    a chaotic map whose end is decided by rounding, so that another processor's last digit
+    lands it on another solution; decreasing steps end where the start leads. A step that
+    decreases the residual is taken whole, as plain Newton does.
+
     Returns:
         The best iterate; the caller decides what a failure means.
     """
@@ -196,8 +208,8 @@ def solve_newton(
         return np.linalg.lstsq(J, w, rcond=None)[0]
 
     iterations = 0
+    e, J = residual(q)
     for iterations in range(max_iterations + 1):
-        e, J = residual(q)
         error = float(np.sqrt(e.dot(e)))
         improved = error < best_error
         if improved or iterations == 0:
@@ -221,7 +233,16 @@ def solve_newton(
                 break  # rounding stops further progress
         if not np.isfinite(step).all():
             break
-        q = integrate(q, step)
+        q_next = integrate(q, step)
+        e, J = residual(q_next)
+        if error > tolerance:
+            for _ in range(BACKTRACKS):
+                if float(np.sqrt(e.dot(e))) < error:
+                    break
+                step = 0.5 * step
+                q_next = integrate(q, step)
+                e, J = residual(q_next)
+        q = q_next
     return NewtonResult(
         q=best_q,
         error=best_error,

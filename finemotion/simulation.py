@@ -747,6 +747,7 @@ def _measure(
     kinematics = robot.tool_kinematics()
     desired = controller.trajectory.sample(t)
     q_desired = desired.q
+    joint_error: FloatArray
     if robot.nq == robot.nv:
         joint_error = q - q_desired
     else:

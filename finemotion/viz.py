@@ -345,17 +345,24 @@ def _primitives(model: pin.Model, source: RobotSource) -> pin.GeometryModel:
     return geometry
 
 
+_SceneObject = tuple[str, Any, FloatArray, int, float]
+"""(name, geometry, transform, colour, opacity) of one object of a scene."""
+
+
 def _surface_objects(
     surface: Surface, delta: float, around: FloatArray, extent: float
-) -> list[tuple[str, Any, FloatArray, int, float]]:
+) -> list[_SceneObject]:
     """(name, geometry, transform, colour, opacity) for the object and the growth surface."""
     mg = _meshcat().geometry
     tf = _meshcat().transformations
-    out = []
+    out: list[_SceneObject] = []
     if isinstance(surface, IntersectionSurface):
         for k, member in enumerate(surface.surfaces):
             out += [
-                (f"{n}_{k}", *rest) for n, *rest in _surface_objects(member, delta, around, extent)
+                (f"{name}_{k}", geometry, transform, colour, opacity)
+                for name, geometry, transform, colour, opacity in _surface_objects(
+                    member, delta, around, extent
+                )
             ]
         return out
     for name, offset, colour, opacity in (

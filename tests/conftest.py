@@ -100,3 +100,17 @@ def nothing_left_running():
         if c.status == psutil.CONN_LISTEN and c.pid in ours
     ]
     assert listening == [], f"sockets left listening after the tests: {listening}"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Stop at once, in one line, when what the browser tests need is missing (rather than
+    fail them one by one, or skip them)."""
+    from finemotion import viz
+
+    try:
+        viz.find_chromium()
+    except viz.BrowserNotFoundError:
+        raise pytest.UsageError(
+            "finemotion tests: Chromium is missing: run `bash tests/install-browser` (it "
+            "installs Debian's chromium) or `sudo apt-get install chromium`, then run again"
+        ) from None

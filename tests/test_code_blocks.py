@@ -17,7 +17,10 @@ Each fenced block is one of:
   :func:`finemotion.studies.load_study`;
 - ``text``: output, not code. A ``text`` block that is the next block after a python or
   bash block, with no heading between, is what that block prints: the printed lines must be
-  the same, exactly;
+  the same words, and each number the same to one unit of its last shown digit
+  (``tests/quoting.py``). A block whose run amplifies rounding states the precision that
+  survives, on its page and as ``<!-- precision: N % (why) -->`` on the line before the
+  ``text`` fence; its numbers are checked to that;
 - illustrative: a block with ``<!-- illustrative -->`` (or ``<!-- illustrative: why -->``)
   on the line before its fence is not run. They must be few: :data:`ILLUSTRATIVE` lists
   them, and the test fails when the pages' markers differ from it.
@@ -40,6 +43,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import REPO
+from quoting import same_output
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -65,6 +69,9 @@ SLOW_CALLS = ("simulate(", "run_one(", "run_study(", "record_excitation(", "fine
 
 FENCE = re.compile(r"^(?P<indent> *)(?P<fence>`{3,}|~{3,})(?P<info>[^`]*)$")
 MARKER = re.compile(r"^\s*<!--\s*illustrative\b(?P<rest>.*?)-->\s*$")
+PRECISION = re.compile(
+    r"^\s*<!--\s*precision:\s*(?P<percent>[\d.]+)\s*%\s*\((?P<why>.+)\)\s*-->\s*$"
+)
 HEADING = re.compile(r"^#{1,6} ")
 
 
@@ -79,6 +86,7 @@ class Block:
     illustrative: str | None  # the marker's reason ("-" if none), None if not marked
     key: str  # page#langN: the N-th block of that language on the page
     output: tuple[str, ...] | None = None  # the text block that shows what it prints
+    precision: float = 0.0  # the output's stated relative precision (0: its digits)
 
 
 def _blocks(path: Path) -> list[Block]:
@@ -121,7 +129,11 @@ def _blocks(path: Path) -> list[Block]:
             and previous.illustrative is None
             and not heading_since_last
         ):
-            found[-1] = Block(**{**previous.__dict__, "output": tuple(code.splitlines())})
+            stated = PRECISION.match(lines[i - 1])
+            precision = 0.0 if stated is None else float(stated["percent"]) / 100
+            found[-1] = Block(
+                **{**previous.__dict__, "output": tuple(code.splitlines()), "precision": precision}
+            )
         found.append(block)
         heading_since_last = False
         i = end + 1
@@ -143,7 +155,10 @@ def _of(lang: str) -> list[Block]:
 
 def _param(block: Block):
     slow = any(call in block.code for call in SLOW_CALLS)
-    return pytest.param(block, id=block.key, marks=[pytest.mark.slow] if slow else [])
+    marks = [pytest.mark.slow] if slow else []
+    if block.output is not None:  # its printed numbers are checked against the page's
+        marks.append(pytest.mark.numerics)
+    return pytest.param(block, id=block.key, marks=marks)
 
 
 # ---------------------------------------------------------------- what each block writes
@@ -245,9 +260,7 @@ def _run(argv: list[str], cwd: Path, where: str) -> str:
 def _check_result(block: Block, cwd: Path, stdout: str, written: set[str]) -> None:
     where = f"{block.page}:{block.line}"
     if block.output is not None:
-        assert stdout.splitlines() == list(block.output), (
-            f"{where} prints what its page does not show:\n{stdout}"
-        )
+        same_output("\n".join(block.output), stdout.rstrip("\n"), where, rel=block.precision)
     assert written == WRITES.get(block.key, set()), f"{where} wrote {sorted(written)}"
     if block.key in CHECKS:
         CHECKS[block.key](cwd, stdout)
@@ -372,7 +385,10 @@ def test_bash_block_runs_or_names_what_exists(block: Block, tmp_path: Path):
             if "install" in command[:4] and "pip" in command[:3]:
                 _check_install(command, where)
                 ran_all = False
-            elif command[:3] == ["python3", "-m", "pytest"]:
+            elif command[:3] == ["python3", "-m", "pytest"] or command == [
+                "bash",
+                "tests/install-browser",
+            ]:
                 assert from_ci, f"{where}: the test suite is run by CI's README command only"
                 ran_all = False
             elif command[0] == "finemotion":

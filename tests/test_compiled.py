@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import REPO, line_constraint, load, task_of
+from quoting import same_output
 
 import finemotion as fm
 from finemotion import _compiled
@@ -35,6 +36,7 @@ RUN_TOLERANCE = 3e-12
 (``u_cs`` of a continuous run), 2.6e-13 on the others."""
 
 
+@pytest.mark.numerics
 def test_the_compiled_step_is_built_here():
     # CI installs with a compiler: the compiled path must be what these tests compare.
     assert fm.step_backend().startswith("compiled: finemotion._step, on Pinocchio ")
@@ -152,6 +154,7 @@ TASK_NAMES = (
 )
 
 
+@pytest.mark.numerics
 @pytest.mark.parametrize("name", TASK_NAMES)
 def test_one_step_equals_the_python_step(tasks, name):
     task = tasks[name]
@@ -235,10 +238,32 @@ def _both(plant, controller, **kwargs):
         error = _scaled_error(getattr(python, field), getattr(compiled, field))
         assert error <= RUN_TOLERANCE, (field, error)
         worst = max(worst, error)
-    assert python.outcome(settle_time=0.1) == compiled.outcome(settle_time=0.1)
+    _same_verdict(python.outcome(settle_time=0.1), compiled.outcome(settle_time=0.1))
     return python, worst
 
 
+CONTACT_TIME_TOLERANCE = 1e-9
+"""[s]: a crossing of the clearance moved by ``RUN_TOLERANCE`` (metres of ``phi``) at a
+crossing speed of 3 mm/s or more."""
+
+
+def _same_verdict(python, compiled):
+    """The same verdict: its decisions equal, its numbers to the runs' agreement (never
+    compared exactly: the paths round differently)."""
+    for name in ("success", "status", "completed", "contact", "settle_time_s", "band_m"):
+        assert getattr(python, name) == getattr(compiled, name), name
+    for name, tolerance in (
+        ("band_error_m", RUN_TOLERANCE),  # phi's own agreement (|phi| < 1 m)
+        ("first_contact_s", CONTACT_TIME_TOLERANCE),
+    ):
+        a, b = getattr(python, name), getattr(compiled, name)
+        assert (a is None) == (b is None), name
+        if a is not None:
+            assert abs(a - b) <= tolerance, (name, a, b)
+    same_output(python.reason, compiled.reason, "the verdict's reason")
+
+
+@pytest.mark.numerics
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "controller", "control_period"),
@@ -273,6 +298,7 @@ def test_a_campaign_condition_runs_the_same(name, controller, control_period):
     assert python.status == "completed"
 
 
+@pytest.mark.numerics
 @pytest.mark.slow
 def test_the_robots_run_the_same(tasks):
     for name in ("ur5_dome_camera", "panda_pillar_nozzle", "awkward_arm", "panda_line"):
@@ -292,6 +318,7 @@ def _paper_runs(setup, controller, *, duration):
     return _both(plant, controller, duration=duration, **kwargs)
 
 
+@pytest.mark.numerics
 def test_a_run_that_ends_early_ends_the_same():
     # Divergence: a damping gain far beyond the held loop's bound.
     task = task_of("paper_mirror")
@@ -306,6 +333,7 @@ def test_a_run_that_ends_early_ends_the_same():
     assert 0 < python.t.size < 1001
 
 
+@pytest.mark.numerics
 def test_a_singular_decomposition_ends_the_same():
     task = task_of("paper_mirror")
     setup = task.setup

@@ -146,6 +146,7 @@ def test_controllers_are_built_with_no_gains(paper_task):
     assert "poles -240, -250 1/s" in shown
 
 
+@pytest.mark.numerics
 def test_simulate_warns_when_dt_is_beyond_the_fastest_loop(paper_task):
     model = paper_task.robot.perturbed(mass_scale=0.9, inertia_scale=0.9)
     sliding = fm.SlidingModeStabilizer(10.0, 50.0, 10.0, 0.01)  # 5010 1/s inside the layer
@@ -169,19 +170,17 @@ def test_simulate_warns_when_dt_is_beyond_the_fastest_loop(paper_task):
     with pytest.warns(fm.UnstableGainWarning, match=r"RK4 step dt 0.01 s"):
         compiled = fm.simulate(plant, controller, duration=3.0, dt=0.01, q0=q0, backend="compiled")
     assert w[0].message.largest_stable == pytest.approx(2.785 / 5010.0)
-    # It completes, and it is wrong: the band error is several millimetres (8.6 measured).
+    # It completes, and it is wrong: the band error is several millimetres, on either path.
+    # The chatter makes the exact figure rounding noise, so the page quotes none.
     assert coarse.completed
-    band = coarse.outcome(settle_time=0.5).band_error_m
-    assert band > 3e-3
     page = (REPO / "docs" / "theory.md").read_text()
-    assert f"that run completes with an {1e3 * band:.2g} mm band error" in page
-    # The chatter makes the run's rounding matter: the compiled step's differs, as the page says.
-    other = compiled.outcome(settle_time=0.5).band_error_m
-    assert other > 3e-3
-    assert f"({1e3 * other:.2g} mm through the compiled step: the chatter amplifies" in page
-    start = np.abs(coarse.q[:11] - compiled.q[:11]).max()
-    assert start < 1e-15  # the same run at first (4.4e-16 measured) ...
-    assert np.abs(coarse.q - compiled.q).max() > 1e-3  # ... millimetres apart later
+    assert "that run completes with a\n      band error of several millimetres" in page
+    for run in (coarse, compiled):
+        band = run.outcome(settle_time=0.5).band_error_m
+        assert 3e-3 < band < 3e-2  # "several millimetres, several times the 1 mm band"
+    # The same run at first, to the paths' per-step agreement (tests/test_compiled.py) ...
+    assert np.abs(coarse.q[:3] - compiled.q[:3]).max() < 1e-12
+    assert np.abs(coarse.q - compiled.q).max() > 1e-3  # ... radians apart later
     # Sampled at 1 kHz the stabilizer is not warned about (its chatter is measured), and
     # dt = 0.5 ms continuous is inside the bound: neither warns (warnings are errors here).
     fm.simulate(plant, controller, duration=0.1, dt=5e-4, q0=q0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import pytest
 from helpers import REPO
+from quoting import Quote, present
 
 DASH = "\N{EN DASH}"  # the docs' ranges and names (Slotine\N{EN DASH}Li) use it
 README = (REPO / "README.md").read_text()
@@ -21,13 +22,8 @@ def rows_of(summary):
     return {(r["variant"], r["controller"]): r for r in summary["runs"]}
 
 
-def mm(value: float, digits: int = 3) -> str:
-    return f"{1e3 * value:.{digits}f}"
-
-
-def present(text: str, expected: list[str], where: str) -> None:
-    missing = [e for e in expected if e not in text]
-    assert missing == [], f"{where} does not say what the run measured: {missing}"
+CHATTER = 0.10
+"""The relative precision the reproduction page states for its chattering runs' numbers."""
 
 
 @pytest.mark.slow
@@ -43,46 +39,84 @@ def test_the_reproduction_page_and_the_readme_quote_the_whole_study(reproduction
     sampled = {v: row[(v, "fine_motion_sampled_sliding")] for v in ("sampled 1 ms", "sampled 2 ms")}
     assert all(row[(v, "fine_motion_sliding")]["success"] for v in continuous)
     assert not any(r["success"] for r in baumgarte)
+    mm = 1e3  # the pages quote lengths in mm
     present(
         REPRODUCTION,
         [
-            f"but at {ct['first_contact_s']:.3f} s, not at",
-            f"({mm(ct['max_penetration_m'])} mm deep)",
-            f"it does ({mm(sl['max_penetration_m'], 2)} mm deep), but at\n  "
-            f"{sl['first_contact_s']:.3f} s, not 0.1 s",
-            f"max |φ| = {mm(sliding['max_abs_phi_m'])} mm, no contact, torque variation "
-            f"{sliding['torque_variation_Nm']:.1f} N m against\n  "
-            f"{sl['torque_variation_Nm']:.1f} N m for Slotine{DASH}Li",
-            f"over the\n  {len(continuous)} continuous-control conditions sliding mode succeeds "
-            f"in all {len(continuous)} and Baumgarte in none",
-            f"{mm(min(bands), 2)}{DASH}{mm(max(bands), 2)} mm; it touches the mirror in "
-            f"{sum(bool(r['contact']) for r in baumgarte)} of them",
-            f"variation {chatter['torque_variation_Nm']:,.0f} N m)".replace(",", " "),
-            f"({mm(chatter['band_error_m'])} mm after 0.5 s)",
-            f"at 2 ms reaches\n  {mm(row[('sampled 2 ms', 'fine_motion_sliding')]['band_error_m'])}"
-            " mm",
-            f"at 1 ms, max |φ| = {mm(sampled['sampled 1 ms']['max_abs_phi_m'])} mm, "
-            f"{mm(sampled['sampled 1 ms']['band_error_m'])} mm after 0.5 s; at 2 ms,\n"
-            f"{mm(sampled['sampled 2 ms']['max_abs_phi_m'])} mm and "
-            f"{mm(sampled['sampled 2 ms']['band_error_m'])} mm",
-            f"Its torque variation is {sampled['sampled 1 ms']['torque_variation_Nm']:.1f} N m "
-            f"at 1 ms and\n{sampled['sampled 2 ms']['torque_variation_Nm']:.1f} N m at 2 ms "
-            f"against {sliding['torque_variation_Nm']:.1f} N m",
-            f"(Baumgarte sampled at 1 ms: "
-            f"{row[('sampled 1 ms', 'fine_motion_baumgarte')]['torque_variation_Nm']:.1f} against\n"
-            f"{row[('nominal', 'fine_motion_baumgarte')]['torque_variation_Nm']:.1f} continuous)",
-            f"the full run's (`finemotion reproduce`, {len(summary['runs'])} runs)",
+            Quote("but at {:.3f} s, not at", ct["first_contact_s"]),
+            Quote("({:.3f} mm deep)", mm * ct["max_penetration_m"]),
+            Quote(
+                "it does ({:.2f} mm deep), but at\n  {:.3f} s, not 0.1 s",
+                mm * sl["max_penetration_m"],
+                sl["first_contact_s"],
+            ),
+            Quote(
+                "max |φ| = {:.3f} mm, no contact, torque variation {:.1f} N m against\n  "
+                f"{{:.1f}} N m for Slotine{DASH}Li",
+                mm * sliding["max_abs_phi_m"],
+                sliding["torque_variation_Nm"],
+                sl["torque_variation_Nm"],
+            ),
+            Quote(
+                "over the\n  {} continuous-control conditions sliding mode succeeds "
+                "in all {} and Baumgarte in none",
+                len(continuous),
+                len(continuous),
+            ),
+            Quote(
+                f"{{:.2f}}{DASH}{{:.2f}} mm; it touches the mirror in {{}} of them",
+                mm * min(bands),
+                mm * max(bands),
+                sum(bool(r["contact"]) for r in baumgarte),
+            ),
+            # The chattering runs: two digits, as the page says.
+            Quote(
+                "variation {:.2f} million N m), leaves the 1 mm band ({:.2f} mm after 0.5 s) and "
+                "at 2 ms reaches\n  {:.1f} mm",
+                1e-6 * chatter["torque_variation_Nm"],
+                mm * chatter["band_error_m"],
+                mm * row[("sampled 2 ms", "fine_motion_sliding")]["band_error_m"],
+                rel=CHATTER,
+            ),
+            Quote(
+                "at 1 ms, max |φ| = {:.3f} mm, {:.3f} mm after 0.5 s; at 2 ms,\n{:.3f} mm and "
+                "{:.3f} mm",
+                mm * sampled["sampled 1 ms"]["max_abs_phi_m"],
+                mm * sampled["sampled 1 ms"]["band_error_m"],
+                mm * sampled["sampled 2 ms"]["max_abs_phi_m"],
+                mm * sampled["sampled 2 ms"]["band_error_m"],
+            ),
+            Quote(
+                "Its torque variation is {:.1f} N m at 1 ms and\n{:.1f} N m at 2 ms against "
+                "{:.1f} N m",
+                sampled["sampled 1 ms"]["torque_variation_Nm"],
+                sampled["sampled 2 ms"]["torque_variation_Nm"],
+                sliding["torque_variation_Nm"],
+            ),
+            Quote(
+                "(Baumgarte sampled at 1 ms: {:.1f} against\n{:.1f} continuous)",
+                row[("sampled 1 ms", "fine_motion_baumgarte")]["torque_variation_Nm"],
+                row[("nominal", "fine_motion_baumgarte")]["torque_variation_Nm"],
+            ),
+            Quote("the full run's (`finemotion reproduce`, {} runs)", len(summary["runs"])),
         ],
         "docs/reproduction.md",
     )
     present(
         README,
         [
-            f"computed torque at {ct['first_contact_s']:.3f} s, not 0.3 s, and Slotine{DASH}Li at "
-            f"{sl['first_contact_s']:.2f} s, not 0.1 s",
-            f"stays within {mm(sliding['max_abs_phi_m'], 1)} mm with smooth torques",
-            f"({mm(sampled['sampled 1 ms']['max_abs_phi_m'])} mm at 1 ms, "
-            f"{mm(sampled['sampled 2 ms']['max_abs_phi_m'])} mm at 2 ms)",
+            Quote(
+                f"computed torque at {{:.3f}} s, not 0.3 s, and Slotine{DASH}Li at "
+                "{:.2f} s, not 0.1 s",
+                ct["first_contact_s"],
+                sl["first_contact_s"],
+            ),
+            Quote("stays within {:.1f} mm with smooth torques", mm * sliding["max_abs_phi_m"]),
+            Quote(
+                "({:.3f} mm at 1 ms, {:.3f} mm at 2 ms)",
+                mm * sampled["sampled 1 ms"]["max_abs_phi_m"],
+                mm * sampled["sampled 2 ms"]["max_abs_phi_m"],
+            ),
         ],
         "README.md",
     )
@@ -97,14 +131,22 @@ def test_the_mujoco_page_quotes_the_quick_study_on_both_plants(reproduction, muj
     for variant in ("nominal", "sampled 1 ms", "sampled 2 ms"):
         for controller in ("computed_torque", "slotine_li"):
             a, b = pinocchio[(variant, controller)], mujoco[(variant, controller)]
+            template = (
+                f"| {variant} / {controller} | {{:.4f}} / {{:.4f}} | {{:.3f}} / {{:.3f}} | "
+                "{:.0f} / {:.0f} | {:.3f} / {:.3f} | {:.1f} / {:.1f} |"
+            )
             cells = [
-                f"{a['first_contact_s']:.4f} / {b['first_contact_s']:.4f}",
-                f"{mm(a['max_penetration_m'])} / {mm(b['max_penetration_m'])}",
-                f"{a['max_contact_force_N']:.0f} / {b['max_contact_force_N']:.0f}",
-                f"{mm(a['band_error_m'])} / {mm(b['band_error_m'])}",
-                f"{a['torque_variation_Nm']:.1f} / {b['torque_variation_Nm']:.1f}",
+                scale * r[key]
+                for key, scale in (
+                    ("first_contact_s", 1.0),
+                    ("max_penetration_m", 1e3),
+                    ("max_contact_force_N", 1.0),
+                    ("band_error_m", 1e3),
+                    ("torque_variation_Nm", 1.0),
+                )
+                for r in (a, b)
             ]
-            lines.append(f"| {variant} / {controller} | " + " | ".join(cells) + " |")
+            lines.append(Quote(template, *cells))
     present(MUJOCO, lines, "docs/concepts/mujoco.md")
     verdicts = ", ".join(c["verdict"] for c in mujoco_reproduction[1]["claims"])
     assert f"are the same ({verdicts})" in MUJOCO
@@ -216,13 +258,8 @@ def test_the_readme_quotes_the_stored_campaigns():
 IDENTIFICATION = (REPO / "docs" / "concepts" / "identification.md").read_text()
 
 
-def sci(value: float) -> str:
-    """``8.5e-6``: one decimal, no zero-padded exponent (as the docs write it)."""
-    mantissa, exponent = f"{value:.1e}".split("e")
-    return f"{mantissa}e{int(exponent)}"
-
-
 @pytest.mark.slow
+@pytest.mark.numerics
 def test_the_consistent_adaptation_table_is_what_the_runs_give():
     import numpy as np
     from helpers import smallest_pseudo_inertia_eigenvalue, study
@@ -254,14 +291,23 @@ def test_the_consistent_adaptation_table_is_what_the_runs_give():
     (eig, phi, error, t), (eig_c, phi_c, error_c, _) = cells[False], cells[True]
     minus = "\N{MINUS SIGN}"
     first = t[np.argmax(eig < 0.0)]
+    page = IDENTIFICATION.replace(minus, "-")  # the page's minus sign is the typeset one
     present(
-        IDENTIFICATION,
+        page,
         [
-            "| smallest pseudo-inertia eigenvalue | "
-            + f"{eig.min():.2f}".replace("-", minus)
-            + f" (below zero from {1e3 * first:.0f} ms) | {sci(eig_c.min())} |",
-            f"| $\\max\\lvert\\varphi\\rvert$ | {1e3 * phi:.0f} mm | {1e3 * phi_c:.1f} mm |",
-            f"| final joint error, max over the joints | {sci(error)} rad | {sci(error_c)} rad |",
+            Quote(
+                "| smallest pseudo-inertia eigenvalue | {:.2f} (below zero from {:.0f} ms) | "
+                "{:.1e} |",
+                eig.min(),
+                1e3 * first,
+                eig_c.min(),
+            ),
+            Quote(r"| $\max\lvert\varphi\rvert$ | {:.0f} mm | {:.1f} mm |", 1e3 * phi, 1e3 * phi_c),
+            Quote(
+                "| final joint error, max over the joints | {:.1e} rad | {:.1e} rad |",
+                error,
+                error_c,
+            ),
         ],
         "docs/concepts/identification.md",
     )
@@ -300,8 +346,11 @@ def test_the_consistent_adaptation_table_is_what_the_runs_give():
     present(
         IDENTIFICATION,
         [
-            f"$\\max\\lvert\\varphi\\rvert$ of {1e6 * peaks[False]:.1f} um without the option and "
-            f"{1e6 * peaks[True]:.1f} um with it",
+            Quote(
+                r"$\max\lvert\varphi\rvert$ of {:.1f} um without the option and {:.1f} um with it",
+                1e6 * peaks[False],
+                1e6 * peaks[True],
+            ),
         ],
         "docs/concepts/identification.md",
     )

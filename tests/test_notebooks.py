@@ -17,11 +17,16 @@ import nbformat
 import pytest
 from helpers import REPO
 from nbclient import NotebookClient
+from quoting import same_output
 
 NOTEBOOKS = sorted((REPO / "notebooks").glob("*.ipynb"))
 COPIES = REPO / "docs" / "notebooks"
 SCRIPT = REPO / "docs" / "execute_notebooks.py"
 RERUN = "run `python docs/execute_notebooks.py {}`"
+
+PRECISION = re.compile(r"^# precision: (?P<percent>[\d.]+) % \(.+\)$", re.M)
+"""A code cell whose run amplifies rounding states, in a comment, the precision of what it
+prints; the docs copy's numbers are checked to that (else to their last digit)."""
 
 MAX_OUTPUT = 300_000
 """The largest output of a docs copy [bytes of JSON]: a figure or a poster is under 150 kB,
@@ -142,7 +147,13 @@ def test_notebook_runs(path, tmp_path):
     copy = nbformat.read(COPIES / path.name, as_version=4)
     rerun = RERUN.format(path.stem)
     assert _cells(copy) == _cells(nb), f"the docs copy's cells are not the notebook's: {rerun}"
-    assert _printed(copy) == printed, f"the docs copy printed something else: {rerun}"
+    for k, (cell, shown, now) in enumerate(zip(_code(nb), _printed(copy), printed, strict=True)):
+        assert sorted(shown) == sorted(now), f"cell {k} of the docs copy printed on other streams"
+        stated = PRECISION.search(cell.source)
+        rel = 0.0 if stated is None else float(stated["percent"]) / 100
+        for stream, text in now.items():
+            where = f"{path.name}, code cell {k} ({stream}; {rerun})"
+            same_output(shown[stream], text, where, rel=rel)
     assert _shown(copy) == _shown(nb), f"the docs copy shows other outputs: {rerun}"
     text = _text(nb)
     if path.name.startswith("01_"):

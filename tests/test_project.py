@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import re
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -201,3 +203,34 @@ def test_readme_command_table_names_every_subcommand():
     commands = set(parser._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
     table = README.split("## Command line")[1].split("\n## ")[0]
     assert {c for c in commands if f"`finemotion {c}" in table} == commands
+
+
+def test_the_test_command_installs_chromium_or_says_in_one_line_what_to_install(tmp_path):
+    script = REPO / "tests" / "install-browser"
+    # Chromium on PATH: nothing to do, nothing said.
+    found = subprocess.run(["bash", str(script)], capture_output=True, text=True)
+    assert (found.returncode, found.stdout, found.stderr) == (0, "", "")
+    # Neither Chromium nor apt-get: one line, at once, naming what to install.
+    (tmp_path / "id").symlink_to(shutil.which("id"))
+    missing = subprocess.run(
+        ["/bin/bash", str(script)], capture_output=True, text=True, env={"PATH": str(tmp_path)}
+    )
+    assert missing.returncode == 1
+    assert missing.stdout == ""
+    assert len(missing.stderr.splitlines()) == 1
+    assert "Chromium is missing" in missing.stderr
+    assert "chromium" in missing.stderr.split(":", 1)[1]
+    # pytest itself stops at once with one line when there is no browser.
+    env = {**os.environ, "PATH": str(tmp_path)}
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_ties.py"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert done.returncode == pytest.ExitCode.USAGE_ERROR
+    said = [line for line in (done.stdout + done.stderr).splitlines() if "Chromium" in line]
+    assert len(said) == 1, said
+    assert "run `bash tests/install-browser`" in said[0]
+    assert "passed" not in done.stdout

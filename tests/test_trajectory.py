@@ -215,19 +215,39 @@ def check_trajectory(constraint, path, trajectory, *, tangency_rtol, between_tol
     for t in np.linspace(0.0, trajectory.duration, 37) + 0.0003:
         x = robot.tool_position(trajectory.evaluate(t).q)
         assert np.linalg.norm(x - path.position(t)) <= between_tol
-    # Derivatives are consistent with finite differences of q_d.
+    # Derivatives are consistent with central differences of q_d, inside a spline piece
+    # (where q_d is one quintic); the tolerance is the difference's own error bound.
     h = 1e-5
+    knots = trajectory.sample_times
     for t in np.linspace(0.05, trajectory.duration - 0.05, 23):
+        i = int(np.searchsorted(knots, t)) - 1
+        t = 0.5 * (knots[i] + knots[i + 1])  # the piece's middle: t +- h stays inside
         s = trajectory.evaluate(t)
-        for lower, upper, scale in (("q", "v", 1.0), ("v", "a", 1.0), ("a", "jerk", 10.0)):
+        for order, (lower, upper) in enumerate((("q", "v"), ("v", "a"), ("a", "jerk"))):
             numeric = fd(lambda u, name=lower: getattr(trajectory.evaluate(u), name), t, h)
             target = getattr(s, upper)
-            np.testing.assert_allclose(
-                numeric, target, atol=1e-6 * scale * max(1.0, np.abs(target).max())
-            )
+            bound = fd_bound(trajectory, order, h)
+            np.testing.assert_allclose(numeric, target, rtol=0, atol=bound)
+
+
+def fd_bound(trajectory, order: int, h: float) -> float:
+    """The error bound of ``(f(t + h) - f(t - h)) / 2h`` for ``f = d^order q_d / dt^order``
+    inside one piece: the truncation ``h^2 / 6 max |d^3 f / dt^3|``, plus the rounding of ``f``
+    (a few ``eps`` of the sum of its terms' magnitudes, and of ``q``) divided by ``h``.
+    From the spline's coefficients: per piece, highest power first, shape (6, T - 1, nv)."""
+    c = trajectory._coefficients
+    dt = np.diff(trajectory.sample_times)[:, None]
+
+    def magnitude(k: int) -> float:  # the largest sum of |terms| of d^k q / dt^k on a piece
+        terms = [np.abs(c[5 - j]) * math.perm(j, k) * dt ** (j - k) for j in range(k, 6)]
+        return float(sum(terms).max())
+
+    scale = magnitude(order) + (np.abs(trajectory.sample_positions).max() if order == 0 else 0)
+    return h * h / 6 * magnitude(order + 3) + 8 * np.finfo(float).eps * scale / h
 
 
 @pytest.mark.slow
+@pytest.mark.numerics
 def test_plan_the_paper_slide(paper):
     constraint = fm.Constraint(paper, MIRROR, 0.001)
     path = fm.slide_on_plane(MIRROR, 0.001, [1.199, 0, -0.2], [0, 0, 1], speed=0.16, ramp_time=0.5)
@@ -243,6 +263,7 @@ def test_plan_the_paper_slide(paper):
 
 
 @pytest.mark.slow
+@pytest.mark.numerics
 def test_plan_ur5_over_a_dome(ur5):
     constraint = fm.Constraint(ur5, DOME, 0.005)
     _, _, path = PATHS["arc"]
@@ -252,6 +273,7 @@ def test_plan_ur5_over_a_dome(ur5):
 
 
 @pytest.mark.slow
+@pytest.mark.numerics
 def test_plan_panda_along_a_helix(panda):
     constraint = fm.Constraint(panda, PILLAR, 0.01)
     _, _, path = PATHS["helix"]

@@ -9,6 +9,7 @@ import warnings
 
 import pytest
 from helpers import FRICTION, REPO
+from quoting import same_output
 
 import finemotion as fm
 from finemotion.studies.zoo import (
@@ -64,6 +65,7 @@ def test_the_zoo_has_every_fixed_base_arm_and_files_without_gains():
 
 
 @pytest.mark.slow
+@pytest.mark.numerics
 def test_every_zoo_arm_does_the_task_with_the_designed_gains(zoo_rows):
     rows = {(r["arm"], r["controller"]): r for r in zoo_rows}
     assert len(rows) == 3 * len(ZOO_ARMS)
@@ -79,7 +81,7 @@ def test_every_zoo_arm_does_the_task_with_the_designed_gains(zoo_rows):
             assert row["status"] == "completed", (arm.name, baseline, row["message"])
         assert ZOO_TASK["band"] == 5e-4
     # The page's table is the one these runs give, and so is what its text says of it.
-    assert between(PAGE, "zoo table") == zoo_table(zoo_rows)
+    same_output(between(PAGE, "zoo table"), zoo_table(zoo_rows), "docs/zoo.md's zoo table")
     fine = max(rows[(a.name, "fine_motion")]["band_error_m"] for a in ZOO_ARMS)
     ct = max(rows[(a.name, "computed_torque")]["band_error_m"] for a in ZOO_ARMS)
     touched = sum(rows[(a.name, "slotine_li")]["contact"] for a in ZOO_ARMS)
@@ -103,7 +105,9 @@ def test_the_adaptation_defaults_are_the_ones_the_zoo_supports():
     for name in ("kinova", "awkward_arm"):
         assert by[(name, "uniform Gamma 0.5, no projection")]["status"] == "indefinite_model"
         assert by[(name, "uniform Gamma 0.5")]["status"] == "diverged"
-    assert between(PAGE, "adaptation table") == adaptation_table(rows)
+    same_output(
+        between(PAGE, "adaptation table"), adaptation_table(rows), "docs/zoo.md's adaptation table"
+    )
 
 
 @pytest.mark.slow

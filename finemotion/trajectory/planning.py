@@ -10,6 +10,7 @@ from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
 from finemotion._joints import JointLimits, spread_configurations
+from finemotion._ties import first_of_nearest
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
 from finemotion.errors import ConfigError, IKError
@@ -65,7 +66,9 @@ def plan_on_surface(
     spread over the joint limits (a low-discrepancy sequence); from each, the iterates
     are clipped to the limits and the null-space term pulls towards that start, so that
     the starts find different solutions. Of those that converge within the limits it
-    keeps the one nearest ``q_guess`` (smallest ``|q (-) q_guess|``). So a stretched,
+    keeps the one nearest ``q_guess`` (smallest ``|q (-) q_guess|``; distances within
+    1e-9 of each other are a tie, which goes to the earlier start, so that rounding cannot
+    flip the choice). So a stretched,
     singular guess (the paper arm's ``q = 0``) still finds the arm's posture: with no
     ``q_guess`` on the paper's mirror task the solution nearest ``q = 0`` is elbow up,
     ``q = (0.548, -1.672)`` rad (the scenario's ``q_guess`` picks elbow down).
@@ -391,7 +394,8 @@ class _Solver:
             attempts.append(attempt)
         accepted = [a for a in attempts if a.accepted]
         if accepted:
-            return min(accepted, key=lambda a: self._distance(begin, a.q)).q
+            distances = [self._distance(begin, a.q) for a in accepted]
+            return accepted[first_of_nearest(distances)].q
         raise self._first_failure(attempts, x_target)
 
     def _distance(self, guess: FloatArray, q: FloatArray) -> float:
@@ -414,7 +418,9 @@ class _Solver:
             )
         elif converged:
             reason = "joint limit"
-            best = min(converged, key=lambda i: self._distance(guess, attempts[i].q))
+            best = converged[
+                first_of_nearest([self._distance(guess, attempts[i].q) for i in converged])
+            ]
             # A converged attempt that was not kept has a joint outside its limits.
             j = attempts[best].limit or 0
             joint = self.limits.names[j]

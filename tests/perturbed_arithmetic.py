@@ -1,0 +1,194 @@
+"""Run the numerically sensitive tests under perturbed arithmetic, as another machine would.
+
+    python tests/perturbed_arithmetic.py [--only NAME ...] [--keep DIR]
+
+A fresh machine may have another processor (AVX2 rather than AVX-512, another OpenBLAS
+kernel), another compiler's contraction of ``a * b + c`` into one rounding, or the oldest
+versions of the dependencies that finemotion declares. Their numbers move in the last digits,
+and in a run that amplifies rounding, further. This script runs the tests marked
+``numerics`` (``pytest -m numerics``) once as they are and once under each perturbation:
+
+- ``openblas-haswell-numpy-avx2``: OpenBLAS's Haswell kernels (``OPENBLAS_CORETYPE``) and
+  numpy's SIMD dispatch limited to AVX2 (``NPY_DISABLE_CPU_FEATURES``), an AVX2 machine;
+- ``openblas-prescott-numpy-baseline``: OpenBLAS's SSE kernels and numpy's baseline only;
+- ``fma-contraction``: the compiled step built with FMA and ``-ffp-contract=fast`` (the
+  default build has no FMA, hence no contraction), in a fresh virtual environment;
+- ``oldest-dependencies``: a fresh virtual environment with the oldest versions of the
+  runtime dependencies that ``pyproject.toml`` declares (``tests/oldest-dependencies.txt``).
+
+Each run logs every quoted number it checked (``tests/quoting.py``); the script prints, per
+perturbation, the largest relative change it caused in a quoted number against the run as it
+is, and exits non-zero when any run failed. It writes only into a temporary folder (or
+``--keep DIR``), and changes nothing of the environment it runs in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+OLDEST = REPO / "tests" / "oldest-dependencies.txt"
+FMA_FLAGS = "-mavx2 -mfma -ffp-contract=fast"
+DISABLE = "NPY_DISABLE_CPU_FEATURES"
+
+
+def _dispatch(python: str) -> tuple[list[str], list[str]]:
+    """numpy's dispatched SIMD targets on this machine, and those above AVX2."""
+    code = (
+        "import json, numpy as np\n"
+        "try:\n from numpy._core import _multiarray_umath as m\n"
+        "except ImportError:\n from numpy.core import _multiarray_umath as m\n"
+        "print(json.dumps(list(m.__cpu_dispatch__)))"
+    )
+    names = json.loads(subprocess.check_output([python, "-c", code], text=True))
+    above_avx2 = [n for n in names if "512" in n or n in ("X86_V4",)]
+    return names, above_avx2
+
+
+def _has_fma() -> bool:
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split()
+    except OSError:
+        return False
+    return "fma" in flags and "avx2" in flags
+
+
+def _run_pytest(python: str, env: dict[str, str], log: Path, out: Path) -> tuple[int, float]:
+    env = {**env, "FINEMOTION_QUOTED_LOG": str(log)}
+    log.unlink(missing_ok=True)
+    start = time.monotonic()
+    with out.open("w") as f:
+        done = subprocess.run(
+            [python, "-m", "pytest", "-m", "numerics", "-p", "no:cacheprovider", "-q"],
+            cwd=REPO,
+            env=env,
+            stdout=f,
+            stderr=subprocess.STDOUT,
+        )
+    return done.returncode, time.monotonic() - start
+
+
+def _venv(where: Path, *, constraints: Path | None, cxxflags: str | None) -> str:
+    """A fresh virtual environment with finemotion and its test dependencies (the ``dev``
+    extra), on ``constraints`` (for the build's environment too), its extension built with
+    ``cxxflags``; returns its interpreter."""
+    subprocess.run([sys.executable, "-m", "venv", str(where)], check=True)
+    python = str(where / "bin" / "python3")
+    pip = [python, "-m", "pip", "install", "--quiet"]
+    subprocess.run([*pip, "--upgrade", "pip"], check=True)
+    command = [*pip, "-e", f"{REPO}[dev]"]
+    if cxxflags is not None:
+        command += ["-C", f"cmake.define.CMAKE_CXX_FLAGS={cxxflags}"]
+    env = dict(os.environ)
+    if constraints is not None:
+        env["PIP_CONSTRAINT"] = str(constraints)  # pip applies it to the build's install too
+    subprocess.run(command, check=True, env=env, cwd=where)
+    return python
+
+
+def _largest_change(base: Path, other: Path) -> tuple[float, str]:
+    def read(path: Path) -> dict[str, list[float]]:
+        if not path.exists():
+            return {}
+        seen: dict[str, list[float]] = {}
+        for line in path.read_text().splitlines():
+            entry = json.loads(line)
+            seen.setdefault(entry["where"], entry["values"])
+        return seen
+
+    a, b = read(base), read(other)
+    worst, where = 0.0, "-"
+    for key in a.keys() & b.keys():
+        for x, y in zip(a[key], b[key], strict=False):
+            if x == y:
+                continue
+            change = abs(y - x) / max(abs(x), 1e-300)
+            if change > worst:
+                worst, where = change, f"{key}: {x:.6g} -> {y:.6g}"
+    return worst, where
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--only", nargs="*", help="run only these perturbations")
+    parser.add_argument("--keep", type=Path, help="keep logs and venvs in this folder")
+    args = parser.parse_args(argv)
+    work = args.keep or Path(tempfile.mkdtemp(prefix="finemotion-perturbed-"))
+    work.mkdir(parents=True, exist_ok=True)
+    python = sys.executable
+    names, above_avx2 = _dispatch(python)
+    base_env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE",)}
+    base_env.pop(DISABLE, None)
+    perturbations = {
+        "openblas-haswell-numpy-avx2": lambda: (
+            python,
+            {
+                **base_env,
+                "OPENBLAS_CORETYPE": "Haswell",
+                "NPY_DISABLE_CPU_FEATURES": " ".join(above_avx2),
+            },
+        ),
+        "openblas-prescott-numpy-baseline": lambda: (
+            python,
+            {
+                **base_env,
+                "OPENBLAS_CORETYPE": "Prescott",
+                "NPY_DISABLE_CPU_FEATURES": " ".join(names),
+            },
+        ),
+        "fma-contraction": lambda: (
+            (
+                _venv(work / "venv-fma", constraints=None, cxxflags=FMA_FLAGS),
+                base_env,
+            )
+            if _has_fma()
+            else None
+        ),
+        "oldest-dependencies": lambda: (
+            _venv(work / "venv-oldest", constraints=OLDEST, cxxflags=None),
+            base_env,
+        ),
+    }
+    unknown = set(args.only or []) - set(perturbations)
+    if unknown:
+        parser.error(f"no perturbation {sorted(unknown)}; they are {sorted(perturbations)}")
+    chosen = [p for p in perturbations if not args.only or p in args.only]
+    base_log = work / "as-is.jsonl"
+    status, seconds = _run_pytest(python, base_env, base_log, work / "as-is.txt")
+    print(f"perturbed: as it is: pytest exit {status} in {seconds:.0f} s", flush=True)
+    failed = [] if status == 0 else ["as it is"]
+    for name in chosen:
+        made = perturbations[name]()
+        if made is None:
+            print(f"perturbed: {name}: not run: this processor has no AVX2 and FMA", flush=True)
+            continue
+        interpreter, env = made
+        log = work / f"{name}.jsonl"
+        status, seconds = _run_pytest(interpreter, env, log, work / f"{name}.txt")
+        change, where = _largest_change(base_log, log)
+        print(
+            f"perturbed: {name}: pytest exit {status} in {seconds:.0f} s; largest relative "
+            f"change in a quoted number {change:.2g} ({where})",
+            flush=True,
+        )
+        if status != 0:
+            failed.append(name)
+            print((work / f"{name}.txt").read_text()[-6000:], flush=True)
+    if args.keep is None:
+        shutil.rmtree(work, ignore_errors=True)
+    if failed:
+        print(f"perturbed: failed under {failed}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
