@@ -164,6 +164,7 @@ def solve_newton(
     damping: float = 0.0,
     posture: Callable[[FloatArray], FloatArray] | None = None,
     polish: bool = False,
+    backtrack: bool = False,
 ) -> NewtonResult:
     """Damped least-squares Newton steps that drive ``e(q)`` to zero.
 
@@ -186,13 +187,15 @@ def solve_newton(
         posture: ``q -> dq`` towards a preferred posture, or ``None``.
         polish: go on after convergence while the residual still decreases (and the
             posture term has settled), to reach rounding level.
+        backtrack: halve steps that do not decrease the residual (see below): for a solve
+            from far away (a first posture), not for a correction near the solution.
 
-    Until the residual is within ``tolerance``, a step that does not decrease ``|e|`` is
-    halved until it does (at most :data:`BACKTRACKS` times; the last half-step is taken
-    anyway). Full steps from far away, or from a singular start, would make the iteration
-    a chaotic map whose end is decided by rounding, so that another processor's last digit
-    lands it on another solution; decreasing steps end where the start leads. A step that
-    decreases the residual is taken whole, as plain Newton does.
+    With ``backtrack``, until the residual is within ``tolerance``, a step that does not
+    decrease ``|e|`` is halved until it does (at most :data:`BACKTRACKS` times; the last
+    half-step is taken anyway). Full steps from far away, or from a singular start, make
+    the iteration a chaotic map whose end is decided by rounding, so that another
+    processor's last digit lands it on another solution; decreasing steps end where the
+    start leads. A step that decreases the residual is taken whole, as plain Newton does.
 
     Returns:
         The best iterate; the caller decides what a failure means.
@@ -235,7 +238,7 @@ def solve_newton(
             break
         q_next = integrate(q, step)
         e, J = residual(q_next)
-        if error > tolerance:
+        if backtrack and error > tolerance:
             for _ in range(BACKTRACKS):
                 if float(np.sqrt(e.dot(e))) < error:
                     break

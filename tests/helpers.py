@@ -93,3 +93,11 @@ def controller_of(controller: str, name: str = "paper_study", **changes):
     scenario = chosen.scenario.with_changes(spec["set"])
     setup = fm.studies.build_setup(scenario)
     return scenario, setup, fm.studies.build_controller(spec["controller"], scenario, setup)
+
+
+def assert_bitwise_replay(replayed, original, err_msg: str = "") -> None:
+    """The same computation run twice in this process, on this machine: equal to the bit.
+    (The one place floats are compared exactly: across machines, or between the Python
+    path and the compiled step, numbers are compared to the tolerances their numerics
+    allow.)"""
+    np.testing.assert_array_equal(replayed, original, err_msg=err_msg)

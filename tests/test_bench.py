@@ -13,6 +13,7 @@ import re
 
 import numpy as np
 import pytest
+from helpers import assert_bitwise_replay
 
 import finemotion as fm
 from finemotion.bench import RealtimeRun, format_realtime_table, realtime_loop
@@ -123,7 +124,7 @@ def test_the_loop_computes_what_simulate_computes(run):
     assert run.result.config["backend"] == "compiled"
     reference = simulated(run)
     for name in ("t", "q", "v", "tau", "controller_state", "lambda_hat", "u_cs", "S", "phi"):
-        np.testing.assert_array_equal(getattr(run.result, name), getattr(reference, name))
+        assert_bitwise_replay(getattr(run.result, name), getattr(reference, name), name)
 
 
 @pytest.mark.parametrize(
@@ -159,8 +160,8 @@ def test_a_run_that_fails_ends_there_and_says_so(monkeypatch, error, status):
     assert "FAIL (the run did not complete" in format_realtime_table(run.summary())
     reference = simulated(run)
     assert reference.status == status
-    np.testing.assert_array_equal(run.result.q, reference.q)
-    np.testing.assert_array_equal(run.result.controller_state, reference.controller_state)
+    assert_bitwise_replay(run.result.q, reference.q)
+    assert_bitwise_replay(run.result.controller_state, reference.controller_state)
 
 
 def test_a_run_out_of_the_band_says_so(run):

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import load, study
+from helpers import assert_bitwise_replay, load, study
 
 import finemotion as fm
 from finemotion.hardware import HardwareLoop
@@ -138,7 +138,7 @@ def test_with_three_periods_of_delay_the_plain_law_chatters_and_the_predicted_on
     assert np.abs(predicted - undelayed)[tail].max() < 1e-6
     # With delay_periods = 0 it is the same law, bit for bit.
     again = closed_loop(fm.SampledSlidingModeStabilizer(10, 50, 10, T, delay_periods=0), delay=0)
-    np.testing.assert_array_equal(again, undelayed)
+    assert_bitwise_replay(again, undelayed)
 
 
 def test_the_scenario_compensates_the_hardware_delay_and_refuses_it_elsewhere():

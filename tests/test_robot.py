@@ -8,7 +8,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import PAPER_URDF, load, random_state
+from helpers import PAPER_URDF, assert_bitwise_replay, load, random_state
 
 import finemotion as fm
 
@@ -898,5 +898,5 @@ def test_simulate_accepts_angles_for_q0(tmp_path):
         fm.simulate(fm.FreePlant(arm), controller, duration=0.05, dt=1e-3, q0=q0, task=None)
         for q0 in ([0.2, 0.7], start)
     ]
-    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+    assert_bitwise_replay(runs[0].q, runs[1].q)
     np.testing.assert_allclose(runs[0].q[0], start, atol=1e-15)

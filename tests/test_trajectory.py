@@ -411,20 +411,30 @@ def test_plan_the_paper_mirror_without_a_guess(paper):
         ramp_time=p["ramp_time"],
     )
     constraint = fm.Constraint(paper, mirror, s["clearance"])
-    # The default start q = 0 is the stretched, singular arm: from it alone the solve
-    # never bends the elbow and stays at least |x| - (l1 + l2) away.
+    # The default start q = 0 is the stretched, singular arm (the tool at x = l1 + l2). A
+    # target straight along it is only a radial error, which the stretched arm's Jacobian
+    # cannot see: from q = 0 alone the solve never bends the elbow.
+    radial = fm.slide_on_plane(mirror, s["clearance"], [1.199, 0, 0], p["direction"], speed=0.1)
     with pytest.raises(fm.IKError, match=r"t = 0 s \(singular start\).*rank 1 < 2") as info:
-        fm.plan_on_surface(constraint, path, duration=0.1, ik_starts=0)
-    x0 = np.array(p["start"])
+        fm.plan_on_surface(constraint, radial, duration=0.1, ik_starts=0)
     assert info.value.reason == "singular start"
-    assert L1 + L2 - np.linalg.norm(x0) <= info.value.residual < 0.6
+    assert info.value.residual == pytest.approx(L1 + L2 - 1.199, abs=1e-9)  # it never moved
     np.testing.assert_array_equal(info.value.start, [0.0, 0.0])
-    # With the spread starts: the solution nearest q = 0 is elbow up (paper_study's second
-    # variant); the scenario's q_guess picks elbow down.
-    trajectory = fm.plan_on_surface(constraint, path, duration=scenario[""]["duration"])
-    np.testing.assert_allclose(trajectory.evaluate(0.0).q, paper_ik(x0[0], x0[2], -1), atol=1e-9)
+    # The scenario's target has a part across the arm, so decreasing steps bend the elbow
+    # from q = 0 too, alone or with the spread starts: the solution nearest q = 0 is elbow
+    # up (paper_study's second variant); the scenario's q_guess picks elbow down.
+    x0 = np.array(p["start"])
+    for starts in (0, 8):
+        trajectory = fm.plan_on_surface(
+            constraint, path, duration=scenario[""]["duration"], ik_starts=starts
+        )
+        np.testing.assert_allclose(
+            trajectory.evaluate(0.0).q, paper_ik(x0[0], x0[2], -1), atol=1e-9
+        )
     assert np.all(trajectory.sample(np.linspace(0, 3, 31)).q[:, 1] < 0.0)
-    check_trajectory(constraint, path, trajectory, tangency_rtol=1e-8, between_tol=1e-9)
+    # The samples are solved to 1e-10 m, 1 ms apart: velocity errors up to ~1e-7 rad/s, 1e-6
+    # of the 0.14 rad/s peak.
+    check_trajectory(constraint, path, trajectory, tangency_rtol=1e-6, between_tol=1e-9)
     guessed = fm.plan_on_surface(
         constraint, path, duration=0.1, q_guess=scenario["robot"]["q_guess"]
     )

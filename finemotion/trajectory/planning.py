@@ -339,6 +339,7 @@ class _Solver:
         with_posture: bool,
         posture: FloatArray | None = None,
         clamp: bool = False,
+        backtrack: bool = False,
     ) -> NewtonResult:
         """Newton steps onto ``x_target``: polished until the error stops decreasing;
         with ``clamp``, each iterate's limited joints clipped into their limits."""
@@ -362,6 +363,7 @@ class _Solver:
             damping=math.sqrt(self.lam2),
             posture=(lambda q_k: kinematics.difference(q_k, target)) if with_posture else None,
             polish=True,
+            backtrack=backtrack,
         )
 
     def _lost_rank(self, J: FloatArray) -> bool:
@@ -383,10 +385,13 @@ class _Solver:
         spread = spread_configurations(kinematics.model, begin, starts)
         attempts: list[_Attempt] = []
         for start in [begin, *spread]:
+            # From far away, with steps that decrease the residual (see solve_newton).
             if start is begin:
-                solved = self._newton(start, x_target, with_posture=True)
+                solved = self._newton(start, x_target, with_posture=True, backtrack=True)
             else:  # clipped to the limits and pulled towards itself: its own solution
-                solved = self._newton(start, x_target, with_posture=True, posture=start, clamp=True)
+                solved = self._newton(
+                    start, x_target, with_posture=True, posture=start, clamp=True, backtrack=True
+                )
             q = limits.wrapped(solved.q, self.posture) if solved.converged else solved.q
             attempt = _Attempt(start, solved, q, limits.violation(q) if solved.converged else None)
             if attempt.accepted and not attempts:
