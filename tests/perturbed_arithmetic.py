@@ -36,7 +36,11 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 OLDEST = REPO / "tests" / "oldest-dependencies.txt"
-FMA_FLAGS = "-mavx2 -mfma -ffp-contract=fast"
+FMA_FLAGS = (
+    "-mavx2 -mfma -ffp-contract=fast -DEIGEN_MAX_ALIGN_BYTES=16 -DEIGEN_MAX_STATIC_ALIGN_BYTES=16"
+)
+"""AVX2 alone changes Eigen's alignment, which the pin wheel's Pinocchio (built without it)
+does not share: built with only the first three flags the extension crashes (SIGSEGV)."""
 DISABLE = "NPY_DISABLE_CPU_FEATURES"
 
 
