@@ -129,8 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     work.mkdir(parents=True, exist_ok=True)
     python = sys.executable
     names, above_avx2 = _dispatch(python)
-    base_env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE",)}
-    base_env.pop(DISABLE, None)
+    base_env = dict(os.environ)  # as it is: a machine's own OPENBLAS_CORETYPE stays
     perturbations = {
         "openblas-haswell-numpy-avx2": lambda: (
             python,

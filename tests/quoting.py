@@ -20,7 +20,6 @@ import math
 import os
 import re
 import string
-from dataclasses import dataclass
 
 NUMBER = re.compile(r"(?<![\w.])(?<!\d\.)-?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w])")
 """A number as the docs and the printed outputs write it: ``12``, ``-0.0453``, ``4.62e-05``
@@ -56,7 +55,6 @@ def _log(where: str, values: list[float]) -> None:
             f.write(json.dumps({"where": where, "values": values}) + "\n")
 
 
-@dataclass(frozen=True)
 class Quote:
     """What a page must say: a template (``str.format`` fields with their format specs,
     as the page writes the numbers) and the run's values at full precision.
@@ -65,14 +63,8 @@ class Quote:
     last quoted digit). ``int`` values are counts, which must be equal.
     """
 
-    template: str
-    values: tuple[float, ...]
-    rel: float = 0.0
-
     def __init__(self, template: str, *values: float, rel: float = 0.0) -> None:
-        object.__setattr__(self, "template", template)
-        object.__setattr__(self, "values", values)
-        object.__setattr__(self, "rel", rel)
+        self.template, self.values, self.rel = template, values, rel
 
     def __str__(self) -> str:
         return self.template.format(*self.values)

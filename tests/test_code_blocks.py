@@ -18,9 +18,7 @@ Each fenced block is one of:
 - ``text``: output, not code. A ``text`` block that is the next block after a python or
   bash block, with no heading between, is what that block prints: the printed lines must be
   the same words, and each number the same to one unit of its last shown digit
-  (``tests/quoting.py``). A block whose run amplifies rounding states the precision that
-  survives, on its page and as ``<!-- precision: N % (why) -->`` on the line before the
-  ``text`` fence; its numbers are checked to that;
+  (``tests/quoting.py``), so a block must not show a run that amplifies rounding;
 - illustrative: a block with ``<!-- illustrative -->`` (or ``<!-- illustrative: why -->``)
   on the line before its fence is not run. They must be few: :data:`ILLUSTRATIVE` lists
   them, and the test fails when the pages' markers differ from it.
@@ -69,9 +67,6 @@ SLOW_CALLS = ("simulate(", "run_one(", "run_study(", "record_excitation(", "fine
 
 FENCE = re.compile(r"^(?P<indent> *)(?P<fence>`{3,}|~{3,})(?P<info>[^`]*)$")
 MARKER = re.compile(r"^\s*<!--\s*illustrative\b(?P<rest>.*?)-->\s*$")
-PRECISION = re.compile(
-    r"^\s*<!--\s*precision:\s*(?P<percent>[\d.]+)\s*%\s*\((?P<why>.+)\)\s*-->\s*$"
-)
 HEADING = re.compile(r"^#{1,6} ")
 
 
@@ -86,7 +81,6 @@ class Block:
     illustrative: str | None  # the marker's reason ("-" if none), None if not marked
     key: str  # page#langN: the N-th block of that language on the page
     output: tuple[str, ...] | None = None  # the text block that shows what it prints
-    precision: float = 0.0  # the output's stated relative precision (0: its digits)
 
 
 def _blocks(path: Path) -> list[Block]:
@@ -129,11 +123,7 @@ def _blocks(path: Path) -> list[Block]:
             and previous.illustrative is None
             and not heading_since_last
         ):
-            stated = PRECISION.match(lines[i - 1])
-            precision = 0.0 if stated is None else float(stated["percent"]) / 100
-            found[-1] = Block(
-                **{**previous.__dict__, "output": tuple(code.splitlines()), "precision": precision}
-            )
+            found[-1] = Block(**{**previous.__dict__, "output": tuple(code.splitlines())})
         found.append(block)
         heading_since_last = False
         i = end + 1
@@ -260,7 +250,7 @@ def _run(argv: list[str], cwd: Path, where: str) -> str:
 def _check_result(block: Block, cwd: Path, stdout: str, written: set[str]) -> None:
     where = f"{block.page}:{block.line}"
     if block.output is not None:
-        same_output("\n".join(block.output), stdout.rstrip("\n"), where, rel=block.precision)
+        same_output("\n".join(block.output), stdout.rstrip("\n"), where)
     assert written == WRITES.get(block.key, set()), f"{where} wrote {sorted(written)}"
     if block.key in CHECKS:
         CHECKS[block.key](cwd, stdout)

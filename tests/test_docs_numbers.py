@@ -69,7 +69,7 @@ def test_the_reproduction_page_and_the_readme_quote_the_whole_study(reproduction
                 mm * max(bands),
                 sum(bool(r["contact"]) for r in baumgarte),
             ),
-            # The chattering runs: two digits, as the page says.
+            # The chattering runs: to 10 %, as the page says.
             Quote(
                 "variation {:.2f} million N m), leaves the 1 mm band ({:.2f} mm after 0.5 s) and "
                 "at 2 ms reaches\n  {:.1f} mm",

@@ -68,10 +68,10 @@ def plan_on_surface(
     the starts find different solutions. Of those that converge within the limits it
     keeps the one nearest ``q_guess`` (smallest ``|q (-) q_guess|``; distances within
     1e-9 of each other are a tie, which goes to the earlier start, so that rounding cannot
-    flip the choice). So a stretched,
-    singular guess (the paper arm's ``q = 0``) still finds the arm's posture: with no
-    ``q_guess`` on the paper's mirror task the solution nearest ``q = 0`` is elbow up,
-    ``q = (0.548, -1.672)`` rad (the scenario's ``q_guess`` picks elbow down).
+    flip the choice). So a stretched, singular guess (the paper arm's ``q = 0``) still
+    finds the arm's posture: with no ``q_guess`` on the paper's mirror task the solution
+    nearest ``q = 0`` is elbow up, ``q = (0.548, -1.672)`` rad (the scenario's ``q_guess``
+    picks elbow down).
 
     Later samples follow the path by integrating (RK4, one step per sample period) the
     same resolution at the velocity level, ``qdot = J^+ xdot(t) + (I - J^+ J)
