@@ -12,7 +12,8 @@ and in a run that amplifies rounding, further. This script runs the tests marked
   numpy's SIMD dispatch limited to AVX2 (``NPY_DISABLE_CPU_FEATURES``), an AVX2 machine;
 - ``openblas-prescott-numpy-baseline``: OpenBLAS's SSE kernels and numpy's baseline only;
 - ``fma-contraction``: the compiled step built with FMA and ``-ffp-contract=fast`` (the
-  default build has no FMA, hence no contraction), in a fresh virtual environment;
+  default build has no FMA, hence no contraction; see :data:`FMA_FLAGS`), in a fresh
+  virtual environment;
 - ``oldest-dependencies``: a fresh virtual environment with the oldest versions of the
   runtime dependencies that ``pyproject.toml`` declares (``tests/oldest-dependencies.txt``).
 
@@ -37,10 +38,14 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 OLDEST = REPO / "tests" / "oldest-dependencies.txt"
 FMA_FLAGS = (
-    "-mavx2 -mfma -ffp-contract=fast -DEIGEN_MAX_ALIGN_BYTES=16 -DEIGEN_MAX_STATIC_ALIGN_BYTES=16"
+    "-mfma -ffp-contract=fast -DEIGEN_DONT_VECTORIZE -DEIGEN_MAX_ALIGN_BYTES=16 "
+    "-DEIGEN_MAX_STATIC_ALIGN_BYTES=16"
 )
-"""AVX2 alone changes Eigen's alignment, which the pin wheel's Pinocchio (built without it)
-does not share: built with only the first three flags the extension crashes (SIGSEGV)."""
+"""FMA, and the compiler free to contract ``a * b + c`` into it. ``-mfma`` brings AVX, which
+changes Eigen's alignment and vectorization away from those of the pin wheel's Pinocchio
+(built for SSE): the extension then crashes (SIGSEGV, or ``std::bad_alloc`` copying a
+``pin.Model``). Eigen's explicit vectorization off and its 16-byte alignment kept, the
+layouts are the library's, and the compiler contracts the scalar arithmetic."""
 DISABLE = "NPY_DISABLE_CPU_FEATURES"
 
 
@@ -65,13 +70,21 @@ def _has_fma() -> bool:
     return "fma" in flags and "avx2" in flags
 
 
-def _run_pytest(python: str, env: dict[str, str], log: Path, out: Path) -> tuple[int, float]:
+FIGURE = "tests/test_code_blocks.py::test_python_block_runs_as_a_file[docs/index.md#python1]"
+"""The block whose check compares the page's figure, pixel by pixel, with the one the block
+draws: with another matplotlib the pixels differ (fonts, antialiasing) whatever the numbers."""
+
+
+def _run_pytest(
+    python: str, env: dict[str, str], log: Path, out: Path, deselect: tuple[str, ...] = ()
+) -> tuple[int, float]:
     env = {**env, "FINEMOTION_QUOTED_LOG": str(log)}
     log.unlink(missing_ok=True)
     start = time.monotonic()
+    options = [f"--deselect={test}" for test in deselect]
     with out.open("w") as f:
         done = subprocess.run(
-            [python, "-m", "pytest", "-m", "numerics", "-p", "no:cacheprovider", "-q"],
+            [python, "-m", "pytest", "-m", "numerics", "-p", "no:cacheprovider", "-q", *options],
             cwd=REPO,
             env=env,
             stdout=f,
@@ -82,7 +95,7 @@ def _run_pytest(python: str, env: dict[str, str], log: Path, out: Path) -> tuple
 
 def _venv(where: Path, *, constraints: Path | None, cxxflags: str | None) -> str:
     """A fresh virtual environment with finemotion and its test dependencies (the ``dev``
-    extra), on ``constraints`` (for the build's environment too), its extension built with
+    extra), on ``constraints`` (the build's environment too), its extension built with
     ``cxxflags``; returns its interpreter."""
     subprocess.run([sys.executable, "-m", "venv", str(where)], check=True)
     python = str(where / "bin" / "python3")
@@ -91,10 +104,10 @@ def _venv(where: Path, *, constraints: Path | None, cxxflags: str | None) -> str
     command = [*pip, "-e", f"{REPO}[dev]"]
     if cxxflags is not None:
         command += ["-C", f"cmake.define.CMAKE_CXX_FLAGS={cxxflags}"]
-    env = dict(os.environ)
-    if constraints is not None:
-        env["PIP_CONSTRAINT"] = str(constraints)  # pip applies it to the build's install too
-    subprocess.run(command, check=True, env=env, cwd=where)
+    if constraints is not None:  # the build's environment too: the extension is built
+        # against the pin it runs with
+        command += ["-c", str(constraints), "--build-constraint", str(constraints)]
+    subprocess.run(command, check=True, cwd=where)
     return python
 
 
@@ -175,7 +188,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         interpreter, env = made
         log = work / f"{name}.jsonl"
-        status, seconds = _run_pytest(interpreter, env, log, work / f"{name}.txt")
+        deselect = (FIGURE,) if name == "oldest-dependencies" else ()
+        for test in deselect:
+            print(f"perturbed: {name}: not run: {test} (another matplotlib draws other pixels)")
+        status, seconds = _run_pytest(interpreter, env, log, work / f"{name}.txt", deselect)
         change, where = _largest_change(base_log, log)
         print(
             f"perturbed: {name}: pytest exit {status} in {seconds:.0f} s; largest relative "
