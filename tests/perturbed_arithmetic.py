@@ -46,7 +46,6 @@ changes Eigen's alignment and vectorization away from those of the pin wheel's P
 (built for SSE): the extension then crashes (SIGSEGV, or ``std::bad_alloc`` copying a
 ``pin.Model``). Eigen's explicit vectorization off and its 16-byte alignment kept, the
 layouts are the library's, and the compiler contracts the scalar arithmetic."""
-DISABLE = "NPY_DISABLE_CPU_FEATURES"
 
 
 def _dispatch(python: str) -> tuple[list[str], list[str]]:
@@ -67,7 +66,7 @@ def _has_fma() -> bool:
         flags = Path("/proc/cpuinfo").read_text().split()
     except OSError:
         return False
-    return "fma" in flags and "avx2" in flags
+    return "fma" in flags
 
 
 FIGURE = "tests/test_code_blocks.py::test_python_block_runs_as_a_file[docs/index.md#python1]"
@@ -184,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in chosen:
         made = perturbations[name]()
         if made is None:
-            print(f"perturbed: {name}: not run: this processor has no AVX2 and FMA", flush=True)
+            print(f"perturbed: {name}: not run: this processor has no FMA", flush=True)
             continue
         interpreter, env = made
         log = work / f"{name}.jsonl"
