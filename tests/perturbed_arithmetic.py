@@ -110,7 +110,7 @@ def _venv(where: Path, *, constraints: Path | None, cxxflags: str | None) -> str
     return python
 
 
-def _largest_change(base: Path, other: Path) -> tuple[float, str]:
+def _largest_change(base: Path, other: Path) -> tuple[float, str, int]:
     def read(path: Path) -> dict[str, list[float]]:
         if not path.exists():
             return {}
@@ -121,15 +121,16 @@ def _largest_change(base: Path, other: Path) -> tuple[float, str]:
         return seen
 
     a, b = read(base), read(other)
-    worst, where = 0.0, "-"
+    worst, where, compared = 0.0, "-", 0
     for key in a.keys() & b.keys():
         for x, y in zip(a[key], b[key], strict=False):
+            compared += 1
             if x == y:
                 continue
             change = abs(y - x) / max(abs(x), 1e-300)
             if change > worst:
                 worst, where = change, f"{key}: {x:.6g} -> {y:.6g}"
-    return worst, where
+    return worst, where, compared
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -191,10 +192,10 @@ def main(argv: list[str] | None = None) -> int:
         for test in deselect:
             print(f"perturbed: {name}: not run: {test} (another matplotlib draws other pixels)")
         status, seconds = _run_pytest(interpreter, env, log, work / f"{name}.txt", deselect)
-        change, where = _largest_change(base_log, log)
+        change, where, compared = _largest_change(base_log, log)
         print(
             f"perturbed: {name}: pytest exit {status} in {seconds:.0f} s; largest relative "
-            f"change in a quoted number {change:.2g} ({where})",
+            f"change over {compared} quoted numbers {change:.2g} ({where})",
             flush=True,
         )
         if status != 0:
