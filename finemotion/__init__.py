@@ -39,6 +39,7 @@ from finemotion.errors import (
     FinemotionError,
     FinemotionWarning,
     FloatingBaseError,
+    FolderLockedError,
     FrameNotFoundError,
     IKError,
     IndefiniteModelError,
@@ -67,7 +68,7 @@ from finemotion.hardware import Hardware, VelocityObserver
 from finemotion.identification import ExcitationData, Identification, identify, record_excitation
 from finemotion.kinematics import ToolKinematics, solve_newton
 from finemotion.plants import ConstrainedPlant, FreePlant, MujocoPlant, Plant, PlantStep, Push
-from finemotion.results import STATUSES, Outcome, SimulationResult
+from finemotion.results import STATUSES, TRACKING_FRACTION, Outcome, SimulationResult
 from finemotion.robot import Payload, Robot, paper_arm, urdf_file
 from finemotion.robot_source import RobotSource
 from finemotion.simulation import INTEGRATORS, MAX_STEPS, simulate
@@ -124,6 +125,7 @@ __all__ = [
     "INTEGRATORS",
     "MAX_STEPS",
     "STATUSES",
+    "TRACKING_FRACTION",
     "AmbiguousFrameError",
     "BaseParameters",
     "BaumgarteStabilizer",
@@ -144,6 +146,7 @@ __all__ = [
     "FinemotionError",
     "FinemotionWarning",
     "FloatingBaseError",
+    "FolderLockedError",
     "FrameNotFoundError",
     "FreePlant",
     "FunctionPath",

@@ -471,8 +471,9 @@ def build_urdf_model(
             q_ref[joint.idx_q] = mimic[1] * q_ref[leader.idx_q] + mimic[2]
         positions[name] = float(q_ref[joint.idx_q])
         ids.append(jid)
+    reduced = _reduced(model, ids, q_ref) if ids else model
+    check_joints(reduced, text, source, set(locked))
     if ids:
-        reduced = _reduced(model, ids, q_ref)
         q0 = np.concatenate(
             [
                 q_ref[model.joints[model.getJointId(n)].idx_q :][: reduced.joints[k].nq]
@@ -481,10 +482,38 @@ def build_urdf_model(
             ]
         )
     else:
-        reduced, q0 = model, q_ref
+        q0 = q_ref
     check_urdf_text(reduced, text, source, set(locked))
     check_bodies(reduced, source)
     return LoadedModel(reduced, positions, q0)
+
+
+def check_joints(model: pin.Model, text: UrdfText, source: str, locked: set[str]) -> None:
+    """The model moves: at least one actuated joint is left, and every position limit
+    has its lower bound at or below its upper bound.
+
+    Raises:
+        ModelLoadError: no actuated joint (naming the joints the URDF has, and those locked).
+        NonPhysicalModelError: a joint whose lower limit exceeds its upper limit.
+    """
+    if model.nv == 0:
+        joints = ", ".join(f"{n} ({j.kind})" for n, j in list(text.joints.items())[:20])
+        raise ModelLoadError(
+            f"'{source}' has no actuated joint (joints: {joints or 'none'}"
+            f"{'; locked: ' + ', '.join(sorted(locked)[:20]) if locked else ''}): finemotion "
+            "needs an arm with at least one revolute, continuous or prismatic joint left free"
+        )
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        for i in range(joint.idx_q, joint.idx_q + joint.nq):
+            lower, upper = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+            if not lower <= upper:
+                raise NonPhysicalModelError(
+                    source,
+                    joint=model.names[j],
+                    rule="the lower position limit must not exceed the upper one",
+                    value=f"lower = {lower:g}, upper = {upper:g}",
+                )
 
 
 _RENAMED = "#finemotion-locked"

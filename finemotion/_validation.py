@@ -7,6 +7,7 @@ reaches it from a public function passes through here first.
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,54 @@ from finemotion.errors import ConfigError, InvalidArrayError
 FloatArray = NDArray[np.floating[Any]]
 IndexArray = NDArray[np.intp]
 
+_short = reprlib.Repr()
+_short.maxlist = _short.maxtuple = 12
+_short.maxstring = _short.maxother = 80
+_short.maxlevel = 3
+
+
+def short(x: object) -> str:
+    """A repr of ``x`` that stays short (a few entries of a long list), for messages."""
+    if isinstance(x, np.ndarray):
+        if x.size > 12:
+            return (
+                f"an array of shape {x.shape} ({_short.repr(x.ravel()[:12].tolist())[:-1]}, ...])"
+            )
+        x = x.tolist()
+    return _short.repr(x)
+
+
+def _not_real(x: object) -> bool:
+    """Whether ``x`` holds something numpy would turn into a float that is not a real number
+    here: a bool (``float(True) = 1.0``), a string (``float('50') = 50.0``) or a complex."""
+    if isinstance(x, bool | np.bool_ | str | bytes | complex | np.complexfloating):
+        return True
+    if isinstance(x, np.ndarray):
+        kind = x.dtype.kind
+        return kind in "bcSUV" or (kind == "O" and any(_not_real(e) for e in x.flat))
+    if isinstance(x, list | tuple):
+        return any(_not_real(e) for e in x)
+    return False
+
+
+def real(x: Any, name: str) -> Any:
+    """Return ``x`` if it is a real number or an array of them, else raise.
+
+    Gains and times are real numbers: numpy reads ``True`` as 1.0 and ``'50'`` as 50.0, so a
+    typo or a flag in the wrong place would otherwise run as a gain.
+
+    Raises:
+        ConfigError: ``x`` is or holds a bool, a string or a complex number.
+    """
+    if _not_real(x):
+        raise ConfigError(
+            f"{name} must be a real number (or an array of them), not a bool, a string or a "
+            f"complex number, got {short(x)}",
+            name=name,
+            value=x,
+        )
+    return x
+
 
 def _as_vector(x: ArrayLike, size: int, name: str) -> FloatArray:
     if type(x) is np.ndarray and x.shape == (size,) and x.dtype == np.float64:
@@ -25,7 +74,7 @@ def _as_vector(x: ArrayLike, size: int, name: str) -> FloatArray:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise InvalidArrayError(
-            f"{name} must be an array of {size} numbers, got {x!r}",
+            f"{name} must be an array of {size} numbers, got {short(x)}",
             name=name,
             value=x,
             expected_shape=(size,),
@@ -42,7 +91,7 @@ def _as_vector(x: ArrayLike, size: int, name: str) -> FloatArray:
 
 def _raise_non_finite(a: FloatArray, name: str) -> None:
     raise InvalidArrayError(
-        f"{name} must be finite, got {a.tolist()}",
+        f"{name} must be finite, got {short(a)}",
         name=name,
         value=a,
         expected_shape=a.shape,
@@ -92,7 +141,7 @@ def matrix(x: ArrayLike, shape: tuple[int, int], name: str) -> FloatArray:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise InvalidArrayError(
-            f"{name} must be a {shape[0]}x{shape[1]} array of numbers, got {x!r}",
+            f"{name} must be a {shape[0]}x{shape[1]} array of numbers, got {short(x)}",
             name=name,
             value=x,
             expected_shape=shape,
@@ -106,7 +155,7 @@ def matrix(x: ArrayLike, shape: tuple[int, int], name: str) -> FloatArray:
         )
     if not np.isfinite(a).all():
         raise InvalidArrayError(
-            f"{name} must be finite, got {a.tolist()}",
+            f"{name} must be finite, got {short(a)}",
             name=name,
             value=x,
             expected_shape=shape,
@@ -116,20 +165,27 @@ def matrix(x: ArrayLike, shape: tuple[int, int], name: str) -> FloatArray:
 
 def positive(x: float, name: str, *, allow_zero: bool = False) -> float:
     """Return ``x`` as a float that is finite and > 0 (>= 0 with ``allow_zero``), or raise."""
+    real(x, name)
     try:
         value = float(x)
     except (TypeError, ValueError) as e:
-        raise ConfigError(f"{name} must be a number, got {x!r}", name=name, value=x) from e
+        raise ConfigError(f"{name} must be a number, got {short(x)}", name=name, value=x) from e
     bound_ok = value >= 0.0 if allow_zero else value > 0.0
     if not (math.isfinite(value) and bound_ok):
         rule = ">= 0" if allow_zero else "> 0"
-        raise ConfigError(f"{name} must be finite and {rule}, got {x!r}", name=name, value=x)
+        raise ConfigError(f"{name} must be finite and {rule}, got {short(x)}", name=name, value=x)
     return value
 
 
 def whole_multiple(value: float, unit: float) -> int | None:
-    """``value / unit`` when it is a whole number >= 1 (to 1e-9 relative), else ``None``."""
-    count = round(value / unit)
-    if count < 1 or abs(count * unit - value) > 1e-9 * max(1.0, value):
+    """``value / unit`` when it is a whole number >= 1, else ``None``.
+
+    The rule is relative, so that it holds at every scale (a period of 1.5e-10 s is not a
+    whole multiple of a step of 1e-10 s): ``ratio = value / unit`` must be >= 1 and within
+    ``1e-9 max(1, ratio)`` of a whole number.
+    """
+    ratio = value / unit
+    count = round(ratio)
+    if not (ratio >= 1.0 - 1e-9 and abs(ratio - count) <= 1e-9 * max(1.0, ratio)):
         return None
     return count

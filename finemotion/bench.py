@@ -717,8 +717,15 @@ def realtime_loop(
     dt = period / substeps
     run_time = periods * period
     speed = scenario.values["path"]["speed"] * min(1.0, top["duration"] / run_time)
+    settle = top["settle_time"] if top["settle_time"] < run_time else 0.0
     scenario = scenario.with_changes(
-        {"duration": run_time, "dt": dt, "control_period": period, "path.speed": speed}
+        {
+            "duration": run_time,
+            "dt": dt,
+            "control_period": period,
+            "path.speed": speed,
+            "settle_time": settle,  # a short paced run is judged from its start
+        }
     )
     setup = build_setup(scenario)
     controller = build_controller("fine_motion", scenario, setup)
@@ -782,7 +789,7 @@ def realtime_loop(
         gc_frozen=freeze_gc,
         allocation=allocation,
         result=result,
-        settle_time=scenario.settle_time if scenario.settle_time < run_time else 0.0,
+        settle_time=scenario.settle_time,
         band=scenario.band,
     )
 
@@ -1066,9 +1073,14 @@ def format_realtime_table(summary: dict[str, Any]) -> str:
         )
     verdict = "success" if outcome["success"] else f"FAIL ({outcome['reason']})"
     band = "-" if outcome["band_error_m"] is None else f"{1e3 * outcome['band_error_m']:.3g} mm"
+    tracking = (
+        "-"
+        if outcome["tracking_error_m"] is None
+        else f"{1e3 * outcome['tracking_error_m']:.3g} mm"
+    )
     lines.append(
         f"outcome {verdict}: {outcome['status']}, band error {band} after "
         f"{outcome['settle_time_s']:g} s (band {1e3 * outcome['band_m']:.3g} mm), max |phi| "
-        f"{1e3 * outcome['max_abs_phi_m']:.3g} mm over the run"
+        f"{1e3 * outcome['max_abs_phi_m']:.3g} mm over the run, tracking error {tracking}"
     )
     return "\n".join(lines)

@@ -7,7 +7,8 @@ import logging
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections import Counter
+from collections.abc import Mapping, Sequence
 
 from finemotion._compiled import BACKENDS
 from finemotion._strict_json import dumps
@@ -177,22 +178,48 @@ def _print_rows(rows: list[dict[str, object]], width: int) -> None:
         )
         band = r["band_error_m"]
         band_text = "-" if band is None else f"{1e3 * float(band):8.3f} mm"  # type: ignore[arg-type]
+        tracking = r.get("tracking_error_m")
+        tracking_text = "-" if tracking is None else f"{1e3 * float(tracking):6.1f} mm"  # type: ignore[arg-type]
         verdict = "success" if r["success"] else f"fail ({r['reason']})"
-        print(f"  {label:<{width}} contact {shown:>9}  band error {band_text:>11}  {verdict}")
+        print(
+            f"  {label:<{width}} contact {shown:>9}  band error {band_text:>11}  "
+            f"tracking error {tracking_text:>9}  {verdict}"
+        )
+
+
+NONE_COMPLETED = 1
+"""The exit status of ``finemotion run`` and ``campaign`` when not one run completed (every
+row an ``error``, ``diverged``, ...): the outputs are written, and the status says that they
+hold no completed run. Errors raised before or during the work exit with 2."""
+
+
+def _completion(rows: Sequence[Mapping[str, object]], where: str) -> int:
+    """0 if a row completed; else say on stderr how the runs ended, and `NONE_COMPLETED`."""
+    statuses = Counter(str(r["status"]) for r in rows)
+    if statuses["completed"]:
+        return 0
+    how = ", ".join(f"{n} {status}" for status, n in sorted(statuses.items()))
+    print(
+        f"finemotion: error: no run completed ({len(rows)} runs: {how}); the rows are in {where}",
+        file=sys.stderr,
+    )
+    return NONE_COMPLETED
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from finemotion.studies import reproduce
+    from finemotion.studies import output_folder, reproduce
+    from finemotion.studies.journal import locked_folder
     from finemotion.studies.paper import MAIN_VARIANTS
 
-    summary = reproduce(
-        args.out,
-        quick=args.quick,
-        progress=not args.json,
-        workers=args.workers,
-        executor=args.executor,
-        plant=args.plant,
-    )
+    with locked_folder(output_folder(args.out)):
+        summary = reproduce(
+            args.out,
+            quick=args.quick,
+            progress=not args.json,
+            workers=args.workers,
+            executor=args.executor,
+            plant=args.plant,
+        )
     if args.json:
         print(dumps(summary, indent=2))
         return 0
@@ -205,25 +232,28 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from finemotion.studies import load_study, output_folder, run_study, write_run_outputs
+    from finemotion.studies.journal import locked_folder
 
     study = load_study(args.scenario)
     if study.drawn:
         raise FinemotionError(
             f"{args.scenario} draws its conditions ([vary]): run it with `finemotion campaign`"
         )
-    folder = output_folder(args.out)
     outputs = study.scenario.values["outputs"]
-    result = run_study(
-        study,
-        executor=args.executor,
-        max_workers=args.workers,
-        progress=not args.quiet,
-        keep_results=outputs["figures"] or outputs["animation"],
-    )
-    write_run_outputs(result, folder, figures=outputs["figures"], animation=outputs["animation"])
+    with locked_folder(output_folder(args.out)) as folder:
+        result = run_study(
+            study,
+            executor=args.executor,
+            max_workers=args.workers,
+            progress=not args.quiet,
+            keep_results=outputs["figures"] or outputs["animation"],
+        )
+        write_run_outputs(
+            result, folder, figures=outputs["figures"], animation=outputs["animation"]
+        )
     print(f"wrote {args.out}/summary.json, {args.out}/report.md")
     _print_rows(result.rows, 30)
-    return 0
+    return _completion(result.rows, f"{args.out}/summary.json")
 
 
 def _campaign(args: argparse.Namespace) -> int:
@@ -233,32 +263,35 @@ def _campaign(args: argparse.Namespace) -> int:
         run_study,
         write_campaign_outputs,
     )
+    from finemotion.studies.journal import locked_folder
 
     campaign = load_study(args.campaign)
     if args.samples is not None:
         campaign = campaign.with_samples(args.samples)
     out = args.out if args.out is not None else os.path.join("results", campaign.name)
-    folder = output_folder(out)
-    result = run_study(
-        campaign,
-        executor=args.executor,
-        max_workers=args.workers,
-        progress=not args.quiet,
-        out=folder,
-        restart=args.restart,
-    )
-    written = write_campaign_outputs(
-        result, folder, format=args.format, figures=not args.no_figures
-    )
+    with locked_folder(output_folder(out)) as folder:
+        result = run_study(
+            campaign,
+            executor=args.executor,
+            max_workers=args.workers,
+            progress=not args.quiet,
+            out=folder,
+            restart=args.restart,
+        )
+        written = write_campaign_outputs(
+            result, folder, format=args.format, figures=not args.no_figures
+        )
     print(f"wrote {', '.join(str(p) for p in written)}")
     for r in result.rates():
         print(
             f"  {r['controller']:<30} success {r['successes']:>5}/{r['runs']:<5} "
             f"{r['rate']:.3f} [{r['wilson_low']:.3f}, {r['wilson_high']:.3f}]  "
-            f"contacts {r['contacts']}  not completed {r['not_completed']} "
+            f"contacts {r['contacts']}  out of the band {r['out_of_band']}  "
+            f"off the path {r['off_path']}  "
+            f"not completed {r['not_completed']} "
             f"(diverged {r['diverged']}, errors {r['errors']})"
         )
-    return 0
+    return _completion(result.rows, f"{written[0]}")
 
 
 def _scenarios(args: argparse.Namespace) -> int:

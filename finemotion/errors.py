@@ -3,7 +3,9 @@
 Every error derives from [`FinemotionError`][finemotion.FinemotionError]; each subclass names one
 cause.
 The message holds the bad value and the valid options, and the exception keeps
-the values that caused it as attributes, so that a caller can act on them.
+the values that caused it as attributes, so that a caller can act on them. A message is
+bounded (`MESSAGE_LIMIT` characters): a huge value is cut in its middle, where a marker says
+how much was left out, and the whole value stays on the exception.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ __all__ = [
     "FinemotionError",
     "FinemotionWarning",
     "FloatingBaseError",
+    "FolderLockedError",
     "FrameNotFoundError",
     "IKError",
     "IndefiniteModelError",
@@ -52,8 +55,36 @@ def _listing(options: Iterable[str], limit: int = 60) -> str:
     return shown
 
 
+MESSAGE_LIMIT = 4000
+"""The longest message of a finemotion error [characters]; a longer one keeps its first
+3000 and its last 800 characters (where the valid options and the remedy are)."""
+
+
+def bounded(message: str, limit: int = MESSAGE_LIMIT) -> str:
+    """``message``, or its head and tail around a marker saying how much was cut when it is
+    longer than ``limit`` characters."""
+    if len(message) <= limit:
+        return message
+    head, tail = (3 * limit) // 4, limit // 5
+    cut = len(message) - head - tail
+    return f"{message[:head]} ... [{cut:,} characters left out] ... {message[-tail:]}"
+
+
 class FinemotionError(Exception):
-    """Base class of every error raised by finemotion."""
+    """Base class of every error raised by finemotion.
+
+    Its message is bounded to `MESSAGE_LIMIT` characters (a 2-million-entry array in it
+    would otherwise make a 10 MB message); the values themselves are kept as attributes.
+    """
+
+    def __init__(self, *args: object) -> None:
+        super().__init__(*args)
+        if args and isinstance(args[0], str) and len(args[0]) > MESSAGE_LIMIT:
+            self.args = (bounded(args[0]), *args[1:])
+
+    def __str__(self) -> str:
+        # Also bounds what ImportError and OSError bases format from their own fields.
+        return bounded(super().__str__())
 
 
 class FinemotionWarning(UserWarning):
@@ -495,6 +526,24 @@ class JournalMismatchError(FinemotionError):
         self.path = path
         self.expected = expected
         self.found = found
+
+
+class FolderLockedError(FinemotionError):
+    """An output folder is in use by another command (it holds the folder's lock file).
+
+    Attributes:
+        folder: the output folder.
+        pid: the process that holds it (``None`` if it could not be read).
+    """
+
+    def __init__(self, folder: object, pid: int | None) -> None:
+        holder = "another process" if pid is None else f"process {pid}"
+        super().__init__(
+            f"the output folder {str(folder)!r} is in use by {holder}, which writes its "
+            "results there: wait for it to finish, or choose another output folder (--out)"
+        )
+        self.folder = folder
+        self.pid = pid
 
 
 class ExecutorError(FinemotionError):

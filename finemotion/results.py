@@ -18,7 +18,7 @@ from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError, MetricNotMeasuredError
 from finemotion.robot_source import RobotSource
 
-__all__ = ["STATUSES", "Outcome", "SimulationResult", "finite_or_none"]
+__all__ = ["STATUSES", "TRACKING_FRACTION", "Outcome", "SimulationResult", "finite_or_none"]
 
 STATUSES = {
     "completed": "the run reached its duration",
@@ -28,6 +28,11 @@ STATUSES = {
     "failed": "the controller or the plant raised an error",
 }
 """Why a run ended, by status name."""
+
+TRACKING_FRACTION = 0.25
+"""The default tracking bound, as a fraction of the desired path's length: a run follows its
+path when, from the settle time on, the tool stays within a quarter of the path's length of
+where it should be. A path of no length (holding a point) has no default: state the bound."""
 
 
 def finite_or_none(value: float | None) -> float | None:
@@ -47,8 +52,9 @@ class Outcome:
     ([`SimulationResult.outcome`][finemotion.SimulationResult.outcome])
 
     Attributes:
-        success: the run completed, the tool never touched the object, and ``|phi|``
-            stayed within ``band`` from ``settle_time`` on. Anything not measured fails.
+        success: the run completed, the tool never touched the object, ``|phi|`` stayed
+            within ``band`` and the tool within ``tracking_bound`` of its desired position
+            from ``settle_time`` on. Anything not measured fails.
         reason: why not, in words (``""`` on success).
         status: the run's status ([`STATUSES`][finemotion.STATUSES]).
         completed: ``status == "completed"``.
@@ -59,6 +65,14 @@ class Outcome:
             measured (no surface, or no sample after ``settle_time``).
         settle_time_s: from when the band is judged [s].
         band_m: the band's half-width [m] (the clearance by default).
+        tracking_error_m: ``max |x - x_desired|`` over ``t >= settle_time`` [m]: how far
+            the tool was from where the path wanted it (behind, ahead or aside); ``None``
+            when not measured.
+        tracking_bound_m: the most ``tracking_error_m`` may be [m]
+            (``TRACKING_FRACTION * path_length_m`` by default); ``None`` when there is none
+            (a path of no length, and no stated bound), which fails.
+        path_length_m: the length of the desired tool path over the run [m]
+            (``sum |x_desired[k+1] - x_desired[k]|``).
     """
 
     success: bool
@@ -70,6 +84,9 @@ class Outcome:
     band_error_m: float | None
     settle_time_s: float
     band_m: float | None
+    tracking_error_m: float | None
+    tracking_bound_m: float | None
+    path_length_m: float | None
 
     def as_dict(self) -> dict[str, Any]:
         """The verdict as plain JSON values (``None`` for what was not measured)."""
@@ -83,8 +100,9 @@ class Outcome:
         else:
             touched = "no contact"
         band = "-" if self.band_error_m is None else f"{1e3 * self.band_error_m:.3g} mm"
+        tracking = "-" if self.tracking_error_m is None else f"{1e3 * self.tracking_error_m:.3g} mm"
         verdict = "success" if self.success else f"fail ({self.reason})"
-        return f"{verdict}: {self.status}, {touched}, band error {band}"
+        return f"{verdict}: {self.status}, {touched}, band error {band}, tracking error {tracking}"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -257,6 +275,21 @@ class SimulationResult:
             return float("nan")
         return float(np.abs(self.phi[mask]).max())
 
+    def max_tracking_error(self, after: float = 0.0) -> float:
+        """``max |x - x_desired|`` over ``t >= after`` [m]: how far the tool was from where
+        the path wanted it (NaN without a sample after ``after``)."""
+        mask = self.t >= after - 1e-12
+        if not mask.any():
+            return float("nan")
+        return float(np.linalg.norm(self.cartesian_error[mask], axis=1).max())
+
+    def path_length(self) -> float:
+        """The length of the desired tool path over the run [m]:
+        ``sum |x_desired[k+1] - x_desired[k]|`` (0 without two samples)."""
+        if self.t.size < 2:
+            return 0.0
+        return float(np.linalg.norm(np.diff(self.x_desired, axis=0), axis=1).sum())
+
     def final_tracking_error(self) -> float:
         """``|x - x_desired|`` at the last sample [m]."""
         return float(np.linalg.norm(self.cartesian_error[-1])) if self.t.size else float("nan")
@@ -298,30 +331,48 @@ class SimulationResult:
                 metric=metric,
             )
 
-    def outcome(self, *, settle_time: float, band: float | None = None) -> Outcome:
+    def outcome(
+        self,
+        *,
+        settle_time: float,
+        band: float | None = None,
+        tracking_bound: float | None = None,
+    ) -> Outcome:
         """The one verdict on this run, used by every report, table and campaign row.
 
-        A success needs all of: the run completed (a run that diverged, became singular
-        or lost its model is never a success, whatever its samples say), the tool never
-        reached the object, and ``|phi| <= band`` at every sample from ``settle_time`` on.
+        A success needs all of:
+
+        - the run completed (a run that diverged, became singular or lost its model is
+          never a success, whatever its samples say);
+        - the tool never reached the object;
+        - ``|phi| <= band`` at every sample from ``settle_time`` on (it stayed in the band);
+        - ``|x - x_desired| <= tracking_bound`` at every sample from ``settle_time`` on (it
+          followed the path: an arm that stalls stays in the band, and fails here).
+
         A metric that was not measured (no surface, no sample after ``settle_time``, a
         non-finite value) is ``None`` and fails.
 
         Args:
-            settle_time: from when the band is judged [s], >= 0.
+            settle_time: from when the band and the tracking are judged [s], >= 0.
             band: the band's half-width [m]; default the clearance ``delta`` (within
                 ``delta`` of the growth surface: between the object and twice the
                 clearance).
+            tracking_bound: the largest tracking error allowed [m]; default
+                ``TRACKING_FRACTION * path_length``, a quarter of the desired path's length
+                ([`TRACKING_FRACTION`][finemotion.TRACKING_FRACTION]). A path of no length
+                (a task that holds a point) has no default bound: give one, or the run
+                fails.
 
         Raises:
-            ConfigError: a negative or non-finite settle time, a non-positive band.
+            ConfigError: a negative or non-finite settle time, a non-positive band or
+                tracking bound.
 
         Examples:
             >>> import finemotion as fm
             >>> study = fm.studies.load_study("paper_mirror")
             >>> result = fm.studies.run_one(study, "fine_motion")
             >>> print(result.outcome(settle_time=0.5))
-            success: completed, no contact, band error 0.00426 mm
+            success: completed, no contact, band error 0.00426 mm, tracking error 25.3 mm
         """
         if not (isinstance(settle_time, (int, float)) and math.isfinite(settle_time)):
             raise ConfigError(
@@ -335,17 +386,40 @@ class SimulationResult:
                 name="settle_time",
                 value=settle_time,
             )
-        if band is not None and not (math.isfinite(band) and band > 0):
-            raise ConfigError(f"band must be > 0 [m], got {band!r}", name="band", value=band)
+        for name, value in (("band", band), ("tracking_bound", tracking_bound)):
+            if value is not None and not (
+                isinstance(value, (int, float))
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and value > 0
+            ):
+                raise ConfigError(
+                    f"{name} must be a finite number > 0 [m] (or None), got {value!r}",
+                    name=name,
+                    value=value,
+                )
         width = finite_or_none(self.delta) if band is None else float(band)
         completed = self.completed
         contact: bool | None = None
         first: float | None = None
         band_error: float | None = None
+        has_samples = bool(self.t.size) and float(self.t[-1]) >= settle_time - 1e-12
+        tracking = (
+            finite_or_none(self.max_tracking_error(after=settle_time)) if has_samples else None
+        )
+        length = finite_or_none(self.path_length())
+        # The bound, and in words where it comes from (for the reason of a failure).
+        bound: float | None
+        if tracking_bound is not None:
+            bound, origin = float(tracking_bound), "the stated bound"
+        elif length is None or length <= 0.0:
+            bound, origin = None, ""
+        else:
+            bound = TRACKING_FRACTION * length
+            origin = f"{TRACKING_FRACTION:.0%} of the {1e3 * length:.3g} mm path"
         if self.measured:
             first = self.first_contact_time()
             contact = first is not None
-            has_samples = bool(self.t.size) and float(self.t[-1]) >= settle_time - 1e-12
             band_error = (
                 finite_or_none(self.max_band_error(after=settle_time)) if has_samples else None
             )
@@ -365,6 +439,18 @@ class SimulationResult:
                 f"band error {1e3 * band_error:.3g} mm after {settle_time:g} s exceeds "
                 f"{1e3 * width:.3g} mm"
             )
+        if tracking is None:
+            reasons.append(f"tracking error after {settle_time:g} s not measured")
+        elif bound is None:
+            reasons.append(
+                "no tracking bound to judge against (the desired path has no length: state "
+                "tracking_bound)"
+            )
+        elif tracking > bound:
+            reasons.append(
+                f"tracking error {1e3 * tracking:.3g} mm after {settle_time:g} s exceeds "
+                f"{1e3 * bound:.3g} mm ({origin}): the tool did not follow the path"
+            )
         return Outcome(
             success=not reasons,
             reason="; ".join(reasons),
@@ -375,13 +461,22 @@ class SimulationResult:
             band_error_m=band_error,
             settle_time_s=float(settle_time),
             band_m=width,
+            tracking_error_m=tracking,
+            tracking_bound_m=bound,
+            path_length_m=length,
         )
 
-    def summary(self, *, settle_time: float = 0.0, band: float | None = None) -> dict[str, Any]:
+    def summary(
+        self,
+        *,
+        settle_time: float = 0.0,
+        band: float | None = None,
+        tracking_bound: float | None = None,
+    ) -> dict[str, Any]:
         """The outcome ([`outcome`][finemotion.SimulationResult.outcome]) and the metrics as plain
         JSON values: ``None``
         (``null``) for what was not measured, never NaN."""
-        outcome = self.outcome(settle_time=settle_time, band=band)
+        outcome = self.outcome(settle_time=settle_time, band=band, tracking_bound=tracking_bound)
         measured = self.measured
         return {
             **outcome.as_dict(),

@@ -699,6 +699,7 @@ class Robot:
             body = _scaled(model.inertias[j], mass_scale * link, inertia_scale * link)
             if noise > 0.0 and rng is not None:
                 body = _noisy(body, noise, rng)
+            _check_finite(body, model.names[j], mass_scale, inertia_scale, link)
             model.inertias[j] = body
         payloads = []
         for p in self._payloads:
@@ -981,6 +982,29 @@ def _scaled(inertia: pin.Inertia, mass_scale: float, inertia_scale: float) -> pi
         inertia.mass * mass_scale,
         np.array(inertia.lever),
         np.array(inertia.inertia) * inertia_scale,
+    )
+
+
+def _check_finite(
+    body: pin.Inertia, joint: str, mass_scale: float, inertia_scale: float, link: float
+) -> None:
+    """A scaled body's mass and inertia are finite numbers (a product may overflow).
+
+    Raises:
+        ConfigError: naming the scale that overflowed and the body.
+    """
+    if math.isfinite(body.mass) and np.isfinite(np.array(body.inertia)).all():
+        return
+    name, scale = (
+        ("mass_scale", mass_scale)
+        if not math.isfinite(body.mass)
+        else ("inertia_scale", inertia_scale)
+    )
+    raise ConfigError(
+        f"{name} = {scale:g} (link scale {link:g}) makes the body of joint '{joint}' "
+        f"non-finite (mass {body.mass:g}); scales must keep every mass and inertia finite",
+        name=name,
+        value=scale,
     )
 
 

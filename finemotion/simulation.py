@@ -92,7 +92,9 @@ def simulate(
         plant: the true arm ([`FreePlant`][finemotion.FreePlant],
             [`ConstrainedPlant`][finemotion.ConstrainedPlant], ...).
         controller: the control law (its model is its belief, never the plant's robot).
-        duration: the run's length [s].
+        duration: the run's length [s], a real number > 0, at most the controller's
+            trajectory's ``duration``: a run past the end of its plan is refused (the plan
+            beyond it is only its spline's extrapolation), never held or extrapolated.
         dt: the integration step, and the logging period [s].
         q0: initial joint positions, shape (nq,), or one angle per joint, shape (nv,)
             ([`Robot.as_configuration`][finemotion.Robot.as_configuration]; they differ on arms
@@ -129,10 +131,11 @@ def simulate(
         before.
 
     Raises:
-        ConfigError: bad arguments (sizes, a control period that is not a multiple of
-            ``dt``, more than [`MAX_STEPS`][finemotion.MAX_STEPS] steps, an unknown integrator, a
-            plant and
-            a controller for different arms, no surface to measure against).
+        ConfigError: bad arguments (sizes, a time or a period that is a bool or a string, a
+            control period that is not a whole multiple of ``dt``, more than
+            [`MAX_STEPS`][finemotion.MAX_STEPS] steps, a duration past the end of the
+            controller's trajectory, an unknown integrator, a plant and a controller for
+            different arms, no surface to measure against).
 
     Examples:
         >>> import finemotion as fm
@@ -178,6 +181,16 @@ def simulate(
             f"duration ({duration} s) must be a whole number of steps dt ({dt} s)",
             name="dt",
             value=dt,
+        )
+    end = controller.trajectory.duration
+    if duration > end * (1.0 + 1e-9):
+        raise ConfigError(
+            f"duration ({duration:g} s) runs past the end of the controller's trajectory "
+            f"({end:g} s), where the plan is only an extrapolation: plan the trajectory for the "
+            f"run's duration (e.g. plan_on_surface(..., duration={duration:g})), or run for at "
+            f"most {end:g} s",
+            name="duration",
+            value=duration,
         )
     substeps = 1
     if control_period is not None:

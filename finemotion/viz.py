@@ -25,6 +25,7 @@ from __future__ import annotations
 import asyncio
 import base64
 import concurrent.futures
+import contextlib
 import gzip
 import hashlib
 import html as _html
@@ -34,10 +35,11 @@ import math
 import os
 import re
 import shutil
+import tempfile
 import uuid
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -842,12 +844,72 @@ _CHROMIUM_ARGS = [
     "--no-sandbox",
     "--enable-unsafe-swiftshader",
     "--use-angle=swiftshader",
+    # Offline: no background requests, updates, crash reports, sync or first-run pages,
+    # and no host name resolved at all (the pages are local files; localhost stays local).
     "--disable-background-networking",
     "--disable-component-update",
+    "--disable-component-extensions-with-background-pages",
+    "--disable-extensions",
+    "--disable-default-apps",
     "--disable-sync",
+    "--disable-breakpad",
+    "--disable-crash-reporter",
+    "--disable-domain-reliability",
+    "--disable-client-side-phishing-detection",
+    "--metrics-recording-only",
     "--no-first-run",
+    "--no-default-browser-check",
     "--disable-quic",
+    "--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE localhost , EXCLUDE 127.0.0.1",
 ]
+"""Chromium's switches for rendering (Playwright adds its own, among them a list of
+``--disable-features`` that a second such switch would replace, so none is given here)."""
+
+
+def _browser_env(scratch: Path, executable: str) -> dict[str, str]:
+    """The browser's whole environment, none of it taken from this process's: a ``PATH`` of
+    the system's default folders and the browser's own (Debian's ``chromium`` is a shell
+    script), and its home, XDG and temporary folders in ``scratch`` (Chromium writes
+    crash-report settings there, GLib its dconf data), GSettings in memory."""
+    env = {
+        "PATH": os.pathsep.join([str(Path(executable).resolve().parent), os.defpath]),
+        "LANG": "C.UTF-8",
+        "GSETTINGS_BACKEND": "memory",
+    }
+    for name, folder in (
+        ("HOME", "home"),
+        ("XDG_CONFIG_HOME", "config"),
+        ("XDG_CACHE_HOME", "cache"),
+        ("XDG_DATA_HOME", "data"),
+        ("XDG_STATE_HOME", "state"),
+        ("XDG_RUNTIME_DIR", "run"),
+        ("TMPDIR", "t"),
+    ):
+        path = scratch / folder
+        path.mkdir(mode=0o700)
+        env[name] = str(path)
+    return env
+
+
+@contextlib.contextmanager
+def _offline_page(playwright: Any, executable: str, width: int, height: int) -> Iterator[Any]:
+    """A page of headless Chromium that stays offline (`_CHROMIUM_ARGS`) and leaves no trace:
+    its profile, home, caches and temporary files live in a temporary folder removed when
+    the block ends."""
+    # A short name: Chromium's singleton socket, in the browser's TMPDIR, must fit in 108 bytes.
+    with tempfile.TemporaryDirectory(prefix="fm-chromium-") as scratch:
+        context = playwright.chromium.launch_persistent_context(
+            user_data_dir=str(Path(scratch) / "profile"),
+            executable_path=executable,
+            args=_CHROMIUM_ARGS,
+            headless=True,
+            env=_browser_env(Path(scratch), executable),
+            viewport={"width": width, "height": height},
+        )
+        try:
+            yield context.pages[0] if context.pages else context.new_page()
+        finally:
+            context.close()
 
 
 def _event_loop_running() -> bool:
@@ -879,7 +941,10 @@ def render_frames(
     """PNG screenshots of an [`animate`][finemotion.viz.animate] file at the given times, in
     headless Chromium.
 
-    The browser is closed before this returns or raises. Called where an asyncio event loop
+    The browser stays offline (no background networking, component updates, crash
+    reports, sync or first-run behaviour, and no host name resolved) and leaves no trace: its
+    profile, and the home and XDG folders it sees, are a temporary folder, removed with the
+    browser, which is closed before this returns or raises. Called where an asyncio event loop
     runs (a Jupyter kernel's), which Playwright's synchronous API refuses, it drives the
     browser from a thread of its own.
 
@@ -932,11 +997,7 @@ def render_frames(
     written = []
     with sync_playwright() as p:
         try:
-            browser = p.chromium.launch(
-                executable_path=browser_path, args=_CHROMIUM_ARGS, headless=True
-            )
-            try:
-                page = browser.new_page(viewport={"width": width, "height": height})
+            with _offline_page(p, browser_path, width, height) as page:
                 page.set_default_timeout(1000.0 * timeout)
                 if requests is not None:
                     page.on("request", lambda request: requests.append(request.url))
@@ -953,8 +1014,6 @@ def render_frames(
                     target = out / f"frame_{k:04d}.png"
                     page.screenshot(path=str(target))
                     written.append(target)
-            finally:
-                browser.close()
         except PlaywrightTimeoutError as e:
             raise RenderTimeoutError(page=url, timeout=float(timeout)) from e
         except PlaywrightError as e:

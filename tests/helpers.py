@@ -69,9 +69,16 @@ class Task(NamedTuple):
 
 
 def study(name: str = "paper_study", **changes) -> fm.studies.Study:
-    """A shipped study with dotted-key changes (``"truth.mass_scale"`` as ``truth__mass_scale``)."""
+    """A shipped study with dotted-key changes (``"truth.mass_scale"`` as ``truth__mass_scale``).
+
+    A duration shorter than the study's settle time brings the settle time to half the
+    duration (a file whose settle time is past its duration is refused), unless the changes
+    set it."""
     loaded = fm.studies.load_study(name)
     dotted = {key.replace("__", "."): value for key, value in changes.items()}
+    duration = dotted.get("duration")
+    if duration is not None and "settle_time" not in dotted and loaded.settle_time >= duration:
+        dotted["settle_time"] = duration / 2
     return loaded.with_changes(dotted) if dotted else loaded
 
 

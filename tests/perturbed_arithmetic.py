@@ -1,6 +1,6 @@
 """Run the numerically sensitive tests under perturbed arithmetic, as another machine would.
 
-    python tests/perturbed_arithmetic.py [--only NAME ...] [--keep DIR]
+    python tests/perturbed_arithmetic.py [--only NAME ...] [--reference LOG] [--keep DIR]
 
 A fresh machine may have another processor (AVX2 rather than AVX-512, another OpenBLAS
 kernel), another compiler's contraction of ``a * b + c`` into one rounding, or the oldest
@@ -15,17 +15,25 @@ and in a run that amplifies rounding, further. This script runs the tests marked
   default build has no FMA, hence no contraction; see :data:`FMA_FLAGS`), in a fresh
   virtual environment;
 - ``oldest-dependencies``: a fresh virtual environment with the oldest versions of the
-  runtime dependencies that ``pyproject.toml`` declares (``tests/oldest-dependencies.txt``).
+  runtime dependencies that ``pyproject.toml`` declares (``tests/oldest-dependencies.txt``);
+- ``oldest-dependencies-fma``: both of the last two in one fresh virtual environment (what CI
+  runs: one environment to build instead of two; when it fails, the two alone tell which).
+
+Without ``--only``, the script runs the first two and the last. The fresh environment is built
+while the first two run (the build and the tests each keep one core busy).
 
 Each run logs every quoted number it checked (``tests/quoting.py``); the script prints, per
 perturbation, the largest relative change it caused in a quoted number against the run as it
-is, and exits non-zero when any run failed. It writes only into a temporary folder (or
+is, and exits non-zero when any run failed. ``--reference LOG`` takes the run as it is from a
+log the whole suite already wrote (``FINEMOTION_QUOTED_LOG=LOG python -m pytest``, as CI does)
+instead of running the numerics tests once more. It writes only into a temporary folder (or
 ``--keep DIR``), and changes nothing of the environment it runs in.
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
 import os
 import shutil
@@ -133,9 +141,20 @@ def _largest_change(base: Path, other: Path) -> tuple[float, str, int]:
     return worst, where, compared
 
 
+DEFAULT = (
+    "openblas-haswell-numpy-avx2",
+    "openblas-prescott-numpy-baseline",
+    "oldest-dependencies-fma",
+)
+"""What runs without ``--only`` (and in CI)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--only", nargs="*", help="run only these perturbations")
+    parser.add_argument(
+        "--reference", type=Path, help="the run as it is: a quoted-number log the suite wrote"
+    )
     parser.add_argument("--keep", type=Path, help="keep logs and venvs in this folder")
     args = parser.parse_args(argv)
     work = args.keep or Path(tempfile.mkdtemp(prefix="finemotion-perturbed-"))
@@ -143,64 +162,77 @@ def main(argv: list[str] | None = None) -> int:
     python = sys.executable
     names, above_avx2 = _dispatch(python)
     base_env = dict(os.environ)  # as it is: a machine's own OPENBLAS_CORETYPE stays
-    perturbations = {
-        "openblas-haswell-numpy-avx2": lambda: (
-            python,
-            {
-                **base_env,
-                "OPENBLAS_CORETYPE": "Haswell",
-                "NPY_DISABLE_CPU_FEATURES": " ".join(above_avx2),
-            },
-        ),
-        "openblas-prescott-numpy-baseline": lambda: (
-            python,
-            {
-                **base_env,
-                "OPENBLAS_CORETYPE": "Prescott",
-                "NPY_DISABLE_CPU_FEATURES": " ".join(names),
-            },
-        ),
-        "fma-contraction": lambda: (
-            (
-                _venv(work / "venv-fma", constraints=None, cxxflags=FMA_FLAGS),
-                base_env,
-            )
-            if _has_fma()
-            else None
-        ),
-        "oldest-dependencies": lambda: (
-            _venv(work / "venv-oldest", constraints=OLDEST, cxxflags=None),
-            base_env,
-        ),
+    base_env.pop("FINEMOTION_QUOTED_LOG", None)
+    environments = {
+        "openblas-haswell-numpy-avx2": {
+            **base_env,
+            "OPENBLAS_CORETYPE": "Haswell",
+            "NPY_DISABLE_CPU_FEATURES": " ".join(above_avx2),
+        },
+        "openblas-prescott-numpy-baseline": {
+            **base_env,
+            "OPENBLAS_CORETYPE": "Prescott",
+            "NPY_DISABLE_CPU_FEATURES": " ".join(names),
+        },
     }
-    unknown = set(args.only or []) - set(perturbations)
+    fma = FMA_FLAGS if _has_fma() else None
+    venvs = {  # name -> (constraints, C++ flags)
+        "fma-contraction": (None, fma),
+        "oldest-dependencies": (OLDEST, None),
+        "oldest-dependencies-fma": (OLDEST, fma),
+    }
+    known = [*environments, *venvs]
+    unknown = set(args.only or []) - set(known)
     if unknown:
-        parser.error(f"no perturbation {sorted(unknown)}; they are {sorted(perturbations)}")
-    chosen = [p for p in perturbations if not args.only or p in args.only]
-    base_log = work / "as-is.jsonl"
-    status, seconds = _run_pytest(python, base_env, base_log, work / "as-is.txt")
-    print(f"perturbed: as it is: pytest exit {status} in {seconds:.0f} s", flush=True)
-    failed = [] if status == 0 else ["as it is"]
-    for name in chosen:
-        made = perturbations[name]()
-        if made is None:
-            print(f"perturbed: {name}: not run: this processor has no FMA", flush=True)
-            continue
-        interpreter, env = made
-        log = work / f"{name}.jsonl"
-        deselect = (FIGURE,) if name == "oldest-dependencies" else ()
-        for test in deselect:
-            print(f"perturbed: {name}: not run: {test} (another matplotlib draws other pixels)")
-        status, seconds = _run_pytest(interpreter, env, log, work / f"{name}.txt", deselect)
-        change, where, compared = _largest_change(base_log, log)
-        print(
-            f"perturbed: {name}: pytest exit {status} in {seconds:.0f} s; largest relative "
-            f"change over {compared} quoted numbers {change:.2g} ({where})",
-            flush=True,
-        )
-        if status != 0:
-            failed.append(name)
-            print((work / f"{name}.txt").read_text()[-6000:], flush=True)
+        parser.error(f"no perturbation {sorted(unknown)}; they are {known}")
+    chosen = [p for p in known if p in (args.only or DEFAULT)]
+    if args.reference is not None:
+        if not args.reference.is_file():
+            parser.error(f"--reference {args.reference}: no such log")
+        base_log = args.reference
+        print(f"perturbed: as it is: the suite's own run ({base_log})", flush=True)
+        failed: list[str] = []
+    else:
+        base_log = work / "as-is.jsonl"
+        status, seconds = _run_pytest(python, base_env, base_log, work / "as-is.txt")
+        print(f"perturbed: as it is: pytest exit {status} in {seconds:.0f} s", flush=True)
+        failed = [] if status == 0 else ["as it is"]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as builder:
+        # The fresh environments are built one after the other, beside the runs in this one.
+        built = {
+            name: builder.submit(
+                _venv, work / f"venv-{name}", constraints=venvs[name][0], cxxflags=venvs[name][1]
+            )
+            for name in chosen
+            if name in venvs and not ("fma" in name and fma is None)
+        }
+        for name in chosen:
+            if name in environments:
+                interpreter, env = python, environments[name]
+            elif name in built:
+                try:
+                    interpreter, env = built[name].result(), base_env
+                except subprocess.CalledProcessError as e:
+                    print(f"perturbed: {name}: its environment could not be built: {e}")
+                    failed.append(name)
+                    continue
+            else:
+                print(f"perturbed: {name}: not run: this processor has no FMA", flush=True)
+                continue
+            log = work / f"{name}.jsonl"
+            deselect = (FIGURE,) if name.startswith("oldest") else ()
+            for test in deselect:
+                print(f"perturbed: {name}: not run: {test} (another matplotlib draws other pixels)")
+            status, seconds = _run_pytest(interpreter, env, log, work / f"{name}.txt", deselect)
+            change, where, compared = _largest_change(base_log, log)
+            print(
+                f"perturbed: {name}: pytest exit {status} in {seconds:.0f} s; largest relative "
+                f"change over {compared} quoted numbers {change:.2g} ({where})",
+                flush=True,
+            )
+            if status != 0:
+                failed.append(name)
+                print((work / f"{name}.txt").read_text()[-6000:], flush=True)
     if args.keep is None:
         shutil.rmtree(work, ignore_errors=True)
     if failed:

@@ -41,7 +41,10 @@ def simulated(run: RealtimeRun) -> fm.SimulationResult:
     config = run.result.config
     scenario = load_study(run.scenario).scenario
     scenario = scenario.with_changes(
-        {key: config[key] for key in ("duration", "dt", "control_period")}
+        {
+            **{key: config[key] for key in ("duration", "dt", "control_period")},
+            "settle_time": run.settle_time,
+        }
     )
     setup = build_setup(scenario)
     return fm.simulate(

@@ -198,6 +198,17 @@ def test_wilson_interval():
 
 
 @pytest.mark.slow
+def test_the_dask_cluster_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
+    # Its workers and nannies (processes of their own) read TMPDIR; this process, tempfile's.
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    with open_executor("dask", 1) as pool:
+        assert pool.submit(sum, [1, 2]).result() == 3
+        assert list(tmp_path.iterdir())  # its scratch is there while it runs
+    assert list(tmp_path.iterdir()) == []  # no dask-scratch-space/*.lock left behind
+
+
+@pytest.mark.slow
 def test_same_table_through_every_executor_with_loopback_only(tmp_path):
     campaign = load_study(small(tmp_path, samples=3))
     before = {p.pid for p in our_processes()}
@@ -256,12 +267,14 @@ def test_the_local_pool_opens_no_port_and_leaves_no_worker(tmp_path):
 
 
 def test_a_failing_or_diverging_condition_is_a_row(tmp_path):
+    wrong_size = '"gains.Kd" = { choice = [[50.0, 10.0, 3.0], [50.0, 10.0]] }'
+    with pytest.raises(fm.ConfigError, match=r"'Kd' has 3 entries.*drawn: gains.Kd"):
+        load_study(small(tmp_path, samples=8, extra=wrong_size))  # every condition, at load
     extra = (
-        '"gains.Kd" = { choice = [[50.0, 10.0, 3.0], [50.0, 10.0]] }\n'
+        '"start.along" = { choice = [0.0, 5.0] }\n'  # 5 m: the arm cannot reach its start
         '"gains.poles" = { choice = [[-240.0, -250.0], [-1e9, -1.1e9]] }'
     )
     campaign = load_study(small(tmp_path, samples=8, extra=extra))
-    assert len(campaign.condition(0)["gains.Kd"]) == 2  # condition 0 is checked at load
     with cf.ThreadPoolExecutor(max_workers=2) as threads:
         result = run_study(campaign, executor=threads, progress=False)
     table = result.table
@@ -271,12 +284,12 @@ def test_a_failing_or_diverging_condition_is_a_row(tmp_path):
         values = campaign.condition(i)
         rows = table[table["condition"] == i].set_index("controller")
         fine, ct = rows.loc["fine_motion_sampled_sliding"], rows.loc["computed_torque"]
-        if len(values["gains.Kd"]) == 3:
+        if values["start.along"] == 5.0:
             wrong_size += 1
             assert fine["status"] == "error"
-            assert "'Kd' has 3 entries; planar_2dof needs 2" in fine["message"]
+            assert "[start] the tool cannot reach" in fine["message"]
             assert not fine["success"]
-            assert ct["status"] == "error"  # the scenario itself does not fit the arm
+            assert ct["status"] == "error"  # the scenario itself cannot start
         else:
             assert fine["status"] == "completed"
             if values["gains.poles"][0] < -1e6:
@@ -373,6 +386,7 @@ scenario = "paper_mirror"
 samples = 3
 seed = 1
 settle_time = 0.1
+tracking_bound = 0.2  # 0.3 s: the tool, 90 mm behind at first, is judged on the band
 
 [set]
 duration = 0.3
@@ -392,13 +406,13 @@ set = { "gains.poles" = [-1e9, -1.1e9] }
 controller = "fine_motion"
 set = { "gains.Gamma" = 2e4, "stabilizer.kind" = "sliding_mode" }
 
-[controllers.unsettled]
+[controllers.later]
 controller = "fine_motion"
-set = { settle_time = 1.0 }
+set = { settle_time = 0.2 }
 """
 
 
-def test_a_campaign_says_no_for_a_diverged_an_indefinite_and_an_unmeasured_run(tmp_path):
+def test_a_campaign_says_no_for_a_diverged_and_an_indefinite_run(tmp_path):
     path = tmp_path / "broken.toml"
     path.write_text(BROKEN)
     out = tmp_path / "out"
@@ -410,16 +424,18 @@ def test_a_campaign_says_no_for_a_diverged_an_indefinite_and_an_unmeasured_run(t
         assert by.loc[(i, "good"), "success"]
         assert by.loc[(i, "diverging"), "status"] == "diverged"
         assert by.loc[(i, "indefinite"), "status"] == "indefinite_model"
-        unmeasured = by.loc[(i, "unsettled")]
-        assert unmeasured["status"] == "completed"
-        assert math.isnan(unmeasured["band_error_m"])
-        assert "band error after 1 s not measured" in unmeasured["reason"]
-    assert table.loc[table["controller"] != "good", "success"].sum() == 0
+        later = by.loc[(i, "later")]  # the good run, judged from 0.2 s on
+        assert later["success"]
+        assert later["settle_time_s"] == 0.2
+        # The diverged run ended before the settle time: its band error was never measured.
+        assert math.isnan(by.loc[(i, "diverging"), "band_error_m"])
+        assert "band error after 0.1 s not measured" in by.loc[(i, "diverging"), "reason"]
+    assert table.loc[~table["controller"].isin(["good", "later"]), "success"].sum() == 0
     report = (out / "report.md").read_text()
     assert "| good | 3 | 3 | 1.000 |" in report
-    assert "| diverging | 3 | 0 | 0.000 | [0.000, 0.561] | 0 | 3 | 3 | 0 |" in report
-    assert "| indefinite | 3 | 0 | 0.000 | [0.000, 0.561] | 0 | 3 | 0 | 0 |" in report
-    assert "| unsettled | 3 | 0 | 0.000 |" in report
+    assert "| diverging | 3 | 0 | 0.000 | [0.000, 0.561] | 0 | 0 | 0 | 3 | 3 | 0 |" in report
+    assert "| indefinite | 3 | 0 | 0.000 | [0.000, 0.561] | 0 | 0 | 0 | 3 | 0 | 0 |" in report
+    assert "| later | 3 | 3 | 1.000 |" in report
     journal = (out / "rows.jsonl").read_text()
     assert "NaN" not in journal
     assert '"band_error_m": null' in journal
@@ -631,3 +647,154 @@ def test_a_stored_campaign_report_is_rewritten_from_its_table(tmp_path):
     result.table.to_csv(tmp_path / "results.csv", index=False)
     again = read_campaign_result(tmp_path, load_study(name))
     assert again.rates() == result.rates()
+
+
+# ---------------------------------------------------------------- bounded executors
+
+
+class _QuietHTTPHandler(__import__("http.server").server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):  # the Dask handshake is a bad request; say nothing
+        pass
+
+
+def test_an_address_that_is_not_a_dask_scheduler_is_an_executor_error_within_5_s():
+    """The docs promise an ExecutorError within 5 s (DASK_CONNECT_TIMEOUT). Timing belongs
+    in `finemotion bench`, but this is a bound of the API: the bound asserted, 15 s, leaves
+    a loaded CI machine room and still catches the hang it guards against (an HTTP server
+    held `distributed.Client` for 627 s, until it was killed)."""
+    import http.server
+    import socket
+    import threading
+
+    from finemotion.studies.executors import DASK_CONNECT_TIMEOUT
+
+    assert DASK_CONNECT_TIMEOUT == 5.0
+    http_server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _QuietHTTPHandler)
+    garbage = socket.create_server(("127.0.0.1", 0))
+
+    def answer_garbage():
+        while True:
+            try:
+                peer, _ = garbage.accept()
+            except OSError:
+                return  # closed: the test is over
+            # Eight 0xff bytes: read by Dask as a frame length of 2**64 - 1 bytes.
+            peer.sendall(b"\xff" * 64 + b"not dask" * 64)
+            peer.close()
+
+    threads = [
+        threading.Thread(target=http_server.serve_forever, daemon=True),
+        threading.Thread(target=answer_garbage, daemon=True),
+    ]
+    for thread in threads:
+        thread.start()
+    seen = {}
+    try:
+        for kind, port, why in (
+            (
+                "http",
+                http_server.server_address[1],
+                "it accepted the connection but gave no Dask handshake",
+            ),
+            ("garbage", garbage.getsockname()[1], "it answered, but not as a Dask scheduler"),
+        ):
+            address = f"tcp://127.0.0.1:{port}"
+            started = time.monotonic()
+            with pytest.raises(fm.ExecutorError) as caught, open_executor(address):
+                pytest.fail("an executor was opened")
+            seen[kind] = time.monotonic() - started
+            assert str(caught.value).startswith(
+                f"cannot reach the Dask scheduler at {address} within 5 s ({why}"
+            )
+            assert str(caught.value).endswith("start one (dask scheduler) or use --executor local")
+    finally:
+        http_server.shutdown()
+        http_server.server_close()
+        garbage.close()
+    assert seen["http"] < 15.0, seen
+    assert seen["garbage"] < 15.0, seen
+
+
+def test_workers_are_capped_at_the_usable_cpus_and_the_tasks_and_the_cap_is_said(caplog):
+    from finemotion.studies.executors import usable_cpus, usable_workers
+
+    cpus = len(os.sched_getaffinity(0))
+    assert usable_cpus() == cpus
+    with caplog.at_level("WARNING", logger="finemotion.studies.executors"):
+        assert usable_workers(1000) == cpus
+        assert usable_workers(1000, tasks=1) == 1
+        assert usable_workers(None, tasks=1) == 1  # not asked for: lowered without a word
+        assert usable_workers(1) == 1
+    assert [r.getMessage() for r in caplog.records] == [
+        f"workers (--workers) 1000 capped at {cpus} (the CPUs this process may use)",
+        "workers (--workers) 1000 capped at 1 (the 1 task to run)",
+    ]
+    with open_executor("local", 1000, tasks=3) as pool:
+        assert pool._max_workers == min(cpus, 3)  # no process is started before a submit
+    with pytest.raises(fm.ConfigError, match="workers must be an integer >= 1"):
+        usable_workers(0)
+
+
+def test_a_second_command_into_one_out_folder_is_refused_at_once(tmp_path):
+    """Two real processes: the first holds the folder (as every command does, for its whole
+    life), the second `finemotion campaign` into it stops at once, naming the holder."""
+    folder = tmp_path / "out"
+    folder.mkdir()
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys\n"
+            "from finemotion.studies.journal import locked_folder\n"
+            "with locked_folder(sys.argv[1]):\n"
+            "    print('held', flush=True)\n"
+            "    sys.stdin.readline()\n",
+            str(folder),
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline() == "held\n"
+        assert (folder / ".finemotion.lock").read_text() == f"{holder.pid}\n"
+        started = time.monotonic()
+        second = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "finemotion",
+                "campaign",
+                str(small(tmp_path, samples=1)),
+                "--out",
+                str(folder),
+                "--quiet",
+                "--executor",
+                "serial",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        took = time.monotonic() - started
+    finally:
+        holder.stdin.write("\n")
+        holder.stdin.close()
+        holder.wait(timeout=30)
+        holder.stdout.close()
+    assert second.returncode == 2
+    assert second.stderr.strip().splitlines()[-1] == (
+        f"finemotion: error: the output folder '{folder}' is in use by process {holder.pid}, "
+        "which writes its results there: wait for it to finish, or choose another output "
+        "folder (--out)"
+    )
+    assert sorted(p.name for p in folder.iterdir()) == []  # no row, and the lock is gone
+    assert took < 60  # refused before any run (loading the package is most of it)
+    # Released: the folder takes a command again (here the API's journal).
+    from finemotion.errors import FolderLockedError
+    from finemotion.studies.journal import locked_folder
+
+    with locked_folder(folder), locked_folder(folder):  # re-entrant in one process
+        assert (folder / ".finemotion.lock").read_text() == f"{os.getpid()}\n"
+    assert not (folder / ".finemotion.lock").exists()
+    assert issubclass(FolderLockedError, fm.FinemotionError)

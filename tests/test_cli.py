@@ -177,6 +177,7 @@ def test_run_draws_an_arm_whose_mesh_is_missing(tmp_path):
     scenario.write_text(
         """name = "missing_mesh"
 duration = 0.2
+settle_time = 0.1
 dt = 1e-3
 controllers = ["computed_torque"]
 
@@ -219,3 +220,36 @@ figures = false
     )
     assert json.loads((out / "summary.json").read_text())["runs"][0]["status"] == "completed"
     assert sorted(tmp_path.iterdir()) == sorted([*before, out])  # nothing written elsewhere
+
+
+def test_run_and_campaign_exit_1_when_no_run_completed_and_still_write_the_rows(
+    tmp_path, monkeypatch, capsys
+):
+    from finemotion.studies import runner
+
+    def refuse(scenario, kind):
+        raise fm.ConfigError(f"{kind} refused here", name="controller")
+
+    monkeypatch.setattr(runner, "_simulate", refuse)  # every run a row with status "error"
+    out = tmp_path / "run"
+    assert main(["run", "paper_mirror", "--out", str(out), "--quiet", "--executor", "serial"]) == 1
+    said = capsys.readouterr().err.strip().splitlines()
+    assert said == [
+        f"finemotion: error: no run completed (3 runs: 3 error); the rows are in {out}/summary.json"
+    ]
+    runs = json.loads((out / "summary.json").read_text())["runs"]
+    assert [r["status"] for r in runs] == ["error"] * 3
+    assert "computed_torque refused here" in runs[2]["message"]
+    campaign = tmp_path / "c.toml"
+    campaign.write_text(
+        'name = "c"\nscenario = "paper_mirror"\nsamples = 2\nseed = 1\n'
+        '[vary]\n"truth.payload_mass" = { uniform = [0.0, 0.5] }\n'
+    )
+    folder = tmp_path / "campaign"
+    args = ["campaign", str(campaign), "--out", str(folder), "--quiet", "--no-figures"]
+    assert main([*args, "--executor", "serial", "--format", "csv"]) == 1
+    err = capsys.readouterr().err
+    assert f"no run completed (6 runs: 6 error); the rows are in {folder}/results.csv" in err
+    assert (folder / "results.csv").is_file()
+    assert len((folder / "rows.jsonl").read_text().splitlines()) == 1 + 6
+    assert not (folder / ".finemotion.lock").exists()  # released when the command ended

@@ -477,3 +477,34 @@ def test_the_sampled_stabilizers_one_constraint_path_is_its_array_law(phi, phi_d
     assert rate1.shape == (2,)
     np.testing.assert_array_equal(np.repeat(u1, 2), u2)
     np.testing.assert_array_equal(np.repeat(rate1, 2), rate2)
+
+
+@pytest.mark.parametrize(
+    ("law", "gains", "name"),
+    [
+        ("fine_motion", {"Kd": True}, "Kd"),
+        ("fine_motion", {"Kd": "50"}, "Kd"),
+        ("fine_motion", {"Kd": [50.0, True]}, "Kd"),
+        ("fine_motion", {"Gamma": "5"}, "Gamma"),
+        ("fine_motion", {"lambda_d": "10"}, "lambda_d"),
+        ("slotine_li", {"Lambda": True}, "Lambda"),
+        ("computed_torque", {"Kp": True, "Kv": 10.0}, "Kp"),
+        ("computed_torque", {"Kp": 100.0, "Kv": "20"}, "Kv"),
+        ("computed_torque", {"poles": ["-240", -250.0]}, "poles"),
+    ],
+)
+def test_gains_are_real_numbers_not_bools_or_strings(paper_task, law, gains, name):
+    # numpy reads True as 1.0 and '50' as 50.0: each would otherwise run as a gain.
+    task = paper_task
+    make = {
+        "fine_motion": lambda: fine_motion(task, **gains),
+        "slotine_li": lambda: fm.SlotineLiController(
+            task.robot, task.trajectory, Kd=10.0, Gamma=1.0, **gains
+        ),
+        "computed_torque": lambda: fm.ComputedTorqueController(
+            task.robot, task.trajectory, **gains
+        ),
+    }[law]
+    with pytest.raises(fm.ConfigError, match=rf"^{name} must be a real number .*, got ") as caught:
+        make()
+    assert caught.value.name == name

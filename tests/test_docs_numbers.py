@@ -12,6 +12,8 @@ import pytest
 from helpers import REPO
 from quoting import Quote, present
 
+import finemotion as fm
+
 DASH = "\N{EN DASH}"  # the docs' ranges and names (Slotine\N{EN DASH}Li) use it
 README = (REPO / "README.md").read_text()
 REPRODUCTION = (REPO / "docs" / "reproduction.md").read_text()
@@ -201,7 +203,11 @@ def campaign_lines(name: str) -> list[str]:
         ct_down = 100 * ct.loc[elbow[ct.index], "success"].mean()
         ct_up = 100 * ct.loc[~elbow[ct.index], "success"].mean()
         band = 1e3 * baumgarte["band_error_m"]
+        ratio = table["tracking_error_m"] / table["path_length_m"]
         lines += [
+            f"No run of this campaign left its path (its tracking error after 0.5 s is at most "
+            f"{100 * ratio.max():.0f} % of the\npath's length, against the verdict's "
+            f"{100 * fm.TRACKING_FRACTION:.0f} %)",
             f"(its band error is {band.min():.2g}{DASH}{band.max():.3g} mm, "
             f"median {band.median():.2g} mm)",
             f"{rate[1e-3]:.1f} % success at\n  1 ms and {rate[2e-3]:.0f} % at 2 ms",
@@ -215,6 +221,7 @@ def campaign_lines(name: str) -> list[str]:
         up = 100 * baumgarte.loc[~elbow[baumgarte.index], "contact"].mean()
         down = 100 * baumgarte.loc[elbow[baumgarte.index], "contact"].mean()
         sliding = rates["fine_motion_sliding"]
+        assert not (table["tracking_error_m"] > table["tracking_bound_m"]).any()  # "nor any"
         lines += [
             f"it touched the mirror in {up:.0f} % of the\nelbow-up conditions and {down:.0f} % "
             "of the elbow-down ones",

@@ -155,11 +155,11 @@ def test_the_scenario_compensates_the_hardware_delay_and_refuses_it_elsewhere():
     assert isinstance(designed, fm.SampledSlidingModeStabilizer)
     assert designed.delay_periods == 3
     assert fm.studies.build_stabilizer(study("panda_table_slide").scenario) is None
-    wrong = chosen.scenario.with_changes(
-        {"stabilizer.kind": "baumgarte", "stabilizer.delay_periods": 1}
-    )
-    with pytest.raises(fm.ConfigError, match="delay_periods is an option of kind"):
-        fm.studies.build_stabilizer(wrong)
+    # Baumgarte's method has no delay compensation: the file is refused at load.
+    with pytest.raises(fm.ConfigError, match="'delay_periods' does not apply to kind 'baumgarte'"):
+        chosen.scenario.with_changes(
+            {"stabilizer.kind": "baumgarte", "stabilizer.delay_periods": 1}
+        )
     with pytest.raises(fm.ConfigError, match="'hardware'"):
         chosen.scenario.with_changes({"stabilizer.delay_periods": "measured"})
     with pytest.raises(fm.ConfigError, match="delay_periods must be a whole number"):

@@ -170,7 +170,7 @@ def test_the_paper_study_file_and_its_quick_grid():
 
 
 @pytest.mark.slow
-def test_reproduce_judges_diverged_indefinite_and_unmeasured_runs_as_failures(tmp_path):
+def test_reproduce_judges_diverged_and_indefinite_runs_as_failures(tmp_path):
     base = fm.studies.paper_study(quick=True).with_changes({"duration": 0.6})
     controllers = dict(base.controllers)
     controllers["computed_torque"] = {
@@ -181,8 +181,9 @@ def test_reproduce_judges_diverged_indefinite_and_unmeasured_runs_as_failures(tm
         "controller": "fine_motion",
         "set": {"stabilizer.kind": "baumgarte", "gains.Gamma": 2e4},
     }
-    variants = {**base.variants, "sampled 2 ms": {"control_period": 2e-3, "settle_time": 5.0}}
-    broken = dataclasses.replace(base, controllers=controllers, variants=variants)
+    # (A settle time past the duration, whose band error would never be measured, is refused
+    # at load: tests/test_studies.py.)
+    broken = dataclasses.replace(base, controllers=controllers)
     summary = fm.studies.reproduce(tmp_path, study=broken, progress=False, workers=2)
     rows = rows_of(summary)
     report = (tmp_path / "report.md").read_text()
@@ -195,11 +196,6 @@ def test_reproduce_judges_diverged_indefinite_and_unmeasured_runs_as_failures(tm
         assert indefinite["success"] is False
         for row in (diverged, indefinite):
             assert f"| {variant} | {row['controller']} | fail: the run did not complete" in report
-    unmeasured = rows[("sampled 2 ms", "fine_motion_sampled_sliding")]
-    assert unmeasured["status"] == "completed"
-    assert unmeasured["band_error_m"] is None
-    assert unmeasured["success"] is False
-    assert "| sampled 2 ms | fine_motion_sampled_sliding | fail: band error after 5 s" in report
     claim = summary["claims"][0]  # computed torque's: a diverged run proves no collision
     assert rows[("nominal", "computed_torque")]["contact"] is False
     assert claim["verdict"] == "disagrees"

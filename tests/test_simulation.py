@@ -356,8 +356,9 @@ def synthetic_result(t, clearance, phi_dot, tau):
         phi=clearance - 0.001,
         phi_dot=phi_dot,
         clearance=clearance,
-        x=np.zeros((n, 3)),
-        x_desired=np.zeros((n, 3)),
+        # The tool 1 mm off on each axis of a desired path 0.1 m long (for t in [0, 1] s).
+        x=np.outer(t, [0.1, 0.0, 0.0]) + 0.001,
+        x_desired=np.outer(t, [0.1, 0.0, 0.0]),
         cartesian_error=np.full((n, 3), 0.001),
         V=np.full(n, np.nan),
         condition_number=np.ones(n),
@@ -516,7 +517,7 @@ def test_the_verdict_needs_a_completed_measured_run_within_the_band(tmp_path):
     # A settle time the run never reached: the band error is not measured, and fails.
     late = inside.outcome(settle_time=2.0)
     assert late.band_error_m is None
-    assert late.reason == "band error after 2 s not measured"
+    assert late.reason == "band error after 2 s not measured; tracking error after 2 s not measured"
     # A NaN metric is not a pass either.
     phi = inside.phi.copy()
     phi[-1] = np.nan
@@ -547,7 +548,7 @@ def test_the_verdict_needs_a_completed_measured_run_within_the_band(tmp_path):
     for bad, match in ((-1.0, "settle_time must be >= 0"), (float("nan"), "finite number")):
         with pytest.raises(fm.ConfigError, match=match):
             inside.outcome(settle_time=bad)
-    with pytest.raises(fm.ConfigError, match=r"band must be > 0 \[m\]"):
+    with pytest.raises(fm.ConfigError, match=r"band must be a finite number > 0 \[m\]"):
         inside.outcome(settle_time=0.5, band=0.0)
 
 
@@ -594,3 +595,58 @@ def test_a_push_outside_its_interval_costs_no_jacobian_and_changes_nothing(rng):
         a = pushed.acceleration(t, q, v, tau)[0]
         np.testing.assert_array_equal(a, generic.acceleration(t, q, v, tau)[0])
         assert not np.allclose(a, free.acceleration(t, q, v, tau)[0], rtol=1e-3, atol=0)
+
+
+def test_a_run_past_the_end_of_its_trajectory_is_refused_before_any_step(paper_task, behind):
+    plant = fm.FreePlant(paper_task.robot)
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING)
+    assert paper_task.trajectory.duration == 3.0
+    with pytest.raises(
+        fm.ConfigError,
+        match=r"duration \(3\.5 s\) runs past the end of the "
+        r"controller's trajectory \(3 s\)",
+    ) as caught:
+        fm.simulate(plant, controller, duration=3.5, dt=1e-3, q0=behind)
+    assert caught.value.name == "duration"
+    assert caught.value.value == 3.5
+    # Up to the plan's end is a run (its last sample at 3 s).
+    result = fm.simulate(plant, controller, duration=3.0, dt=1e-3, q0=behind, control_period=1e-3)
+    assert (result.status, result.t[-1]) == ("completed", 3.0)
+
+
+@pytest.mark.parametrize(
+    ("times", "name"),
+    [
+        ({"dt": True}, "dt"),
+        ({"duration": "0.1"}, "duration"),
+        ({"control_period": True}, "control_period"),
+        ({"dt": "1e-3"}, "dt"),
+    ],
+)
+def test_times_are_real_numbers_not_bools_or_strings(paper_task, behind, times, name):
+    plant = fm.FreePlant(paper_task.robot)
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING)
+    given = {"duration": 0.1, "dt": 1e-3, **times}
+    with pytest.raises(fm.ConfigError, match=rf"^{name} must be a real number .*, got ") as caught:
+        fm.simulate(plant, controller, q0=behind, **given)
+    assert caught.value.name == name
+    assert caught.value.value is times[name]
+
+
+def test_a_control_period_is_a_whole_multiple_of_dt_by_a_relative_rule(paper_task, behind):
+    from finemotion._validation import whole_multiple
+
+    plant = fm.FreePlant(paper_task.robot)
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING)
+    with pytest.raises(fm.ConfigError, match=r"control_period \(1\.5e-10 s\) must be a whole "):
+        fm.simulate(plant, controller, duration=3e-10, dt=1e-10, q0=behind, control_period=1.5e-10)
+    # The absolute 1e-9 s of before accepted 1.5e-10 / 1e-10 as 2; the relative rule does not,
+    # at any scale, and needs a ratio of at least 1.
+    assert whole_multiple(1.5e-10, 1e-10) is None
+    assert whole_multiple(1.5e-3, 1e-3) is None
+    assert whole_multiple(3e-10, 1e-10) == 3
+    assert whole_multiple(2e-3, 1e-3) == 2
+    assert whole_multiple(1.5, 5e-4) == 3000  # 3000.0000000000005: rounding is not a reason
+    assert whole_multiple(0.4e-3, 1e-3) is None
+    assert whole_multiple(1e-3 * (1 + 1e-12), 1e-3) == 1
+    assert whole_multiple(1e-3 * (1 + 1e-6), 1e-3) is None

@@ -1,9 +1,9 @@
 """The documentation site, built from a copy of the checkout with the one documented command
 (``mkdocs build --strict``), then read page by page in a real headless Chromium.
 
-The browser test needs Debian's ``chromium`` and Playwright (``.ci/run`` installs the first,
-the ``dev`` extra the second). The site is served on 127.0.0.1 only, by a server this module
-starts and stops.
+The browser test needs Debian's ``chromium`` and Playwright (``tests/install-browser``
+installs the first, the ``dev`` extra the second). The site is served on 127.0.0.1 only, by a
+server this module starts and stops.
 """
 
 from __future__ import annotations

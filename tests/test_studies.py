@@ -17,10 +17,21 @@ from finemotion.studies import list_studies, load_study, parse_scenario, parse_s
 
 MINIMAL = {
     "name": "t",
-    "duration": 0.5,
+    "duration": 1.0,
     "robot": {"paper_arm": True, "q_guess": [-0.88, 1.67]},
     "surface": {"kind": "plane", "point": [1.2, 0, 0], "normal": [-1, 0, 0], "clearance": 0.001},
     "path": {"kind": "slide", "start": [1.199, 0, -0.2], "direction": [0, 0, 1], "speed": 0.16},
+}
+
+
+RASTER = {
+    "kind": "raster",
+    "speed": 0.1,
+    "origin": [1.199, 0.0, -0.2],
+    "along": [0.0, 0.0, 1.0],
+    "length": 0.1,
+    "width": 0.05,
+    "lines": 3,
 }
 
 
@@ -79,22 +90,36 @@ def test_defaults_are_filled_in():
         ),
         (variant(top={"duration": 3e6}), r"'duration' must be a number > 0 and <= 1000"),
         (variant(top={"duration": 2**70}), r"'duration' must be a number > 0 and <= 1000"),
-        (variant(top={"dt": 1e-300}), r"duration / dt = 5e\+299 steps exceeds the bound"),
+        (variant(top={"dt": 1e-300}), r"duration / dt = 1e\+300 steps exceeds the bound"),
         (
             variant(surface={"clearance": -0.001}),
-            r"\[surface\] key 'clearance' must be a number >= 0, got -0.001",
+            r"\[surface\] key 'clearance' must be a length > 0 and <= 1000 \[m\], got -0.001",
         ),
         (
             variant(surface={"kind": "torus"}),
             r"\[surface\] key 'kind' must be one of plane, sphere, cylinder, wave, got 'torus'",
         ),
-        (variant(surface={"kind": "sphere"}), r"kind 'sphere' needs key 'center'"),
+        (
+            {**variant(), "surface": {"kind": "sphere", "radius": 0.3, "clearance": 0.001}},
+            r"kind 'sphere' needs key 'center'",
+        ),
+        (
+            variant(surface={"kind": "sphere"}),
+            r"key 'point' does not apply to kind 'sphere', which takes: kind, clearance, center, "
+            r"radius; 'point' is a key of kind plane, cylinder",
+        ),
         (
             variant(path={"kind": "helix"}),
             r"\[path\] kind for a plane must be one of slide, raster, got 'helix'",
         ),
-        (variant(path={"speed": 0}), r"\[path\] key 'speed' must be a number > 0, got 0"),
-        (variant(surface={"normal": [0, 1]}), r"key 'normal' must be a list of 3 numbers"),
+        (
+            variant(path={"speed": 0}),
+            r"\[path\] key 'speed' must be a speed > 0 and <= 100 \[m/s\], got 0",
+        ),
+        (
+            variant(surface={"normal": [0, 1]}),
+            r"key 'normal' must be a direction: 3 numbers, each in \[-1000, 1000\], not all zero",
+        ),
         (variant(gains={"poles": [-1, 2]}), r"'poles' must be two negative numbers"),
         (
             variant(gains={"multiplier": "true"}),
@@ -102,7 +127,7 @@ def test_defaults_are_filled_in():
         ),
         (
             variant(top={"controllers": ["pid_only"]}),
-            r"'controllers' must be a list of fine_motion, slotine_li",
+            r"'controllers' must be a list of distinct fine_motion, slotine_li",
         ),
         (
             variant(stabilizer={"kind": "magic"}),
@@ -114,12 +139,16 @@ def test_defaults_are_filled_in():
         ),
         (
             variant(top={"control_period": "often"}),
-            r"'control_period' must be a number > 0 \[s\], or \"continuous\", got 'often'",
+            r"'control_period' must be a number > 0 and <= 1000 \[s\], or \"continuous\", "
+            r"got 'often'",
         ),
-        (variant(start={"off": "far"}), r"\[start\] key 'off' must be a number, got 'far'"),
+        (
+            variant(start={"off": "far"}),
+            r"\[start\] key 'off' must be a number in \[-1000, 1000\] \[m\], got 'far'",
+        ),
         (
             variant(truth={"link_scales": [1.0, 0.0]}),
-            r"\[truth\] key 'link_scales' must be a list of numbers > 0",
+            r"\[truth\] key 'link_scales' must be a list of factors, each in \[1e-6, 1e6\]",
         ),
         (
             variant(top={"plant": "bullet"}),
@@ -127,14 +156,17 @@ def test_defaults_are_filled_in():
         ),
         (
             variant(top={"control_period": 7e-4}),
-            r"control_period \(0.0007\) must be a whole multiple of dt",
+            r"control_period \(0.0007 s\) must be a whole multiple of dt",
         ),
         (
             variant(truth={"push": [5.0, 0, 0], "push_start": 1.0, "push_end": 0.5}),
             r"\[truth\] push_end \(0.5 s\) must be after push_start \(1.0 s\)",
         ),
-        (variant(path={"lines": 10**9}), r"\[path\] key 'lines' must be an integer from 2"),
-        (variant(top={"settle_time": -1.0}), r"'settle_time' must be a number >= 0"),
+        (
+            {**variant(), "path": {**RASTER, "lines": 10**9}},
+            r"\[path\] key 'lines' must be an integer from 2",
+        ),
+        (variant(top={"settle_time": -1.0}), r"'settle_time' must be a time in \[0, 1000\] \[s\]"),
         (variant(top={"name": "../up"}), r"'name' must be a plain folder name"),
     ],
 )
@@ -175,7 +207,8 @@ def test_campaign_and_scenario_share_the_schema(tmp_path):
     path = write(
         tmp_path,
         "c.toml",
-        'name = "c"\nscenario = "paper_mirror"\nsamples = 2\n[set]\nduration = 0.4\n'
+        'name = "c"\nscenario = "paper_mirror"\nsamples = 2\n'
+        "[set]\nduration = 0.4\nsettle_time = 0.2\n"
         '[vary]\ntruth.link_scales = { uniform = [0.9, 1.1], size = "links" }\n'
         "[truth]\npayload_mass = 0.2\n",
     )
@@ -279,6 +312,9 @@ name = "broken"
 description = "one good run, one that diverges, one whose model turns indefinite"
 scenario = "paper_mirror"
 settle_time = 0.1
+# 0.3 s: the tool, started about 90 mm behind, has not caught up with its 11 mm of path yet;
+# the bound is stated, so that the good run is judged on the band.
+tracking_bound = 0.2
 
 [set]
 duration = 0.3
@@ -307,8 +343,8 @@ settle_time = {unsettled}
 
 
 @pytest.mark.slow
-def test_run_says_no_for_a_diverged_an_indefinite_and_an_unmeasured_run(tmp_path, capsys):
-    path = write(tmp_path, "broken.toml", BROKEN.format(unsettled=1.0))
+def test_run_says_no_for_a_diverged_and_an_indefinite_run(tmp_path, capsys):
+    path = write(tmp_path, "broken.toml", BROKEN.format(unsettled=0.2))
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--quiet", "--workers", "2"]) == 0
     summary = json.loads((out / "summary.json").read_text())  # strict JSON: no NaN in it
@@ -324,18 +360,18 @@ def test_run_says_no_for_a_diverged_an_indefinite_and_an_unmeasured_run(tmp_path
     indefinite = rows[("settled", "indefinite")]
     assert indefinite["status"] == "indefinite_model"
     assert indefinite["success"] is False
-    # The same good run, judged from 1 s on in a 0.3 s run: the band error was never measured.
-    unmeasured = rows[("unsettled", "good")]
-    assert unmeasured["status"] == "completed"
-    assert unmeasured["band_error_m"] is None
-    assert unmeasured["success"] is False
-    assert "band error after 1 s not measured" in unmeasured["reason"]
-    assert [r["successes"] for r in summary["rates"]] == [1, 0, 0]
+    # The same good run, judged from 0.2 s on: a later settle time, a smaller band error.
+    later = rows[("unsettled", "good")]
+    assert later["success"] is True
+    assert later["settle_time_s"] == 0.2
+    assert later["band_error_m"] <= good["band_error_m"]
+    assert later["tracking_error_m"] <= good["tracking_error_m"]
+    assert [r["successes"] for r in summary["rates"]] == [2, 0, 0]
     report = (out / "report.md").read_text()
     assert "| settled | good | success |" in report
     assert "| settled | diverging | fail: the run did not complete (diverged)" in report
     assert "| settled | indefinite | fail: the run did not complete (indefinite_model)" in report
-    assert "| unsettled | good | fail: band error after 1 s not measured | none | - |" in report
+    assert "| unsettled | good | success |" in report
     assert "![clearance.png](clearance.png)" in report
     printed = capsys.readouterr().out
     assert "settled/good" in printed
@@ -343,10 +379,19 @@ def test_run_says_no_for_a_diverged_an_indefinite_and_an_unmeasured_run(tmp_path
     assert "NaN" not in (out / "summary.json").read_text()
 
 
+def test_a_settle_time_the_run_never_reaches_is_refused_before_any_work(tmp_path, capsys):
+    path = write(tmp_path, "broken.toml", BROKEN.format(unsettled=1.0))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
+    error = capsys.readouterr().err
+    assert "settle_time (1 s) must be shorter than the duration (0.3 s)" in error
+    assert not out.exists()  # refused before any work: nothing written
+
+
 @pytest.mark.slow
 def test_run_a_shipped_scenario_file(tmp_path, capsys):
     scenario = tmp_path / "short.toml"
-    text = list_studies()["paper_mirror"].read_text().replace("duration = 3.0", "duration = 0.6")
+    text = list_studies()["paper_mirror"].read_text().replace("duration = 3.0", "duration = 1.2")
     scenario.write_text(text)
     assert main(["run", str(scenario), "--out", str(tmp_path / "out"), "--quiet"]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
@@ -395,12 +440,15 @@ def test_run_errors_before_any_work(tmp_path, capsys, monkeypatch):
     "name", ["ur5_dome_camera", "panda_pillar_nozzle", "ur5_wavy_panel", "paper_unknown_camera"]
 )
 def test_shipped_tasks_keep_the_tool_on_the_growth_surface(name):
-    study = shipped_study(name, duration=1.0, settle_time=0.0)
+    # 1.5 s for the paper arm: its path is then long enough for its start behind.
+    study = shipped_study(name, duration=1.5 if name.startswith("paper") else 1.0)
     result = fm.studies.run_one(study, "fine_motion")
-    outcome = result.outcome(settle_time=0.0)
+    # On its path from 0.5 s on (the paper arm starts 0.1 rad behind its desired posture),
+    # and on the growth surface from the start.
+    outcome = result.outcome(settle_time=0.5)
     assert outcome.success, outcome.reason
     clearance = study.scenario.clearance
-    assert outcome.band_error_m < 0.5 * clearance
+    assert result.max_band_error(after=0.0) < 0.5 * clearance
 
 
 @pytest.mark.slow

@@ -1,7 +1,7 @@
 """Animations: an offline HTML file, opened by a real headless Chromium.
 
-These tests need Debian's ``chromium``; ``.ci/run`` installs it. Without it they fail
-with the message that says so, never skip.
+These tests need Debian's ``chromium``; ``tests/install-browser`` (the README's test
+command) installs it. Without it they fail with the message that says so, never skip.
 """
 
 from __future__ import annotations
@@ -493,26 +493,19 @@ def browser_camera(html: Path) -> tuple[np.ndarray, np.ndarray]:
     """Where the page's camera stands and the way it looks once the scene is built [m]."""
     from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as p:
-        browser = p.chromium.launch(
-            executable_path=viz.find_chromium(), args=viz._CHROMIUM_ARGS, headless=True
+    with sync_playwright() as p, viz._offline_page(p, viz.find_chromium(), 640, 480) as page:
+        page.goto(html.resolve().as_uri())
+        page.wait_for_function("window.finemotion && window.finemotion.ready")
+        seen = page.evaluate(
+            """() => {
+              const c = viewer.camera;
+              c.updateMatrixWorld();
+              const eye = c.position.clone(), look = c.position.clone();
+              c.getWorldPosition(eye);
+              c.getWorldDirection(look);
+              return {eye: eye.toArray(), look: look.toArray()};
+            }"""
         )
-        try:
-            page = browser.new_page(viewport={"width": 640, "height": 480})
-            page.goto(html.resolve().as_uri())
-            page.wait_for_function("window.finemotion && window.finemotion.ready")
-            seen = page.evaluate(
-                """() => {
-                  const c = viewer.camera;
-                  c.updateMatrixWorld();
-                  const eye = c.position.clone(), look = c.position.clone();
-                  c.getWorldPosition(eye);
-                  c.getWorldDirection(look);
-                  return {eye: eye.toArray(), look: look.toArray()};
-                }"""
-            )
-        finally:
-            browser.close()
     # three.js is Y-up: its (x, y, z) is the scene's (x, -z, y).
     return tuple(np.array([v[0], -v[2], v[1]]) for v in (seen["eye"], seen["look"]))
 

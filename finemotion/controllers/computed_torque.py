@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from finemotion import _validation as check
 from finemotion._validation import FloatArray
 from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
 from finemotion.controllers.design import check_held_loop, design_poles
@@ -31,7 +32,7 @@ def gains_from_poles(poles: Sequence[float]) -> tuple[float, float]:
     Raises:
         ConfigError: not two poles, or a pole that is not negative.
     """
-    values = [float(p) for p in poles]
+    values = [float(check.real(p, "poles")) for p in poles]
     if len(values) != 2 or not all(p < 0.0 and np.isfinite(p) for p in values):
         raise ConfigError(
             f"poles must be two negative real numbers, got {list(poles)}", name="poles", value=poles

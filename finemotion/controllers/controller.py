@@ -65,14 +65,16 @@ def diagonal_gain(
 
     Raises:
         ConfigError: a wrong size, a non-finite or non-positive (negative with
-            ``allow_zero``) entry.
+            ``allow_zero``) entry, a bool or a string.
     """
-    a = np.asarray(value, dtype=float)
+    a = np.asarray(check.real(value, name), dtype=float)
     if a.ndim == 0:
         a = np.full(size, float(a))
     elif a.ndim == 2 and a.shape == (size, size):
         if np.any(a != np.diag(np.diag(a))):
-            raise ConfigError(f"{name} must be diagonal, got {a.tolist()}", name=name, value=value)
+            raise ConfigError(
+                f"{name} must be diagonal, got {check.short(a)}", name=name, value=value
+            )
         a = np.diag(a).copy()
     # A copy: the validated gain is frozen below, and the caller's array must stay theirs.
     gain = check.vector(a, size, name).copy()
@@ -81,7 +83,7 @@ def diagonal_gain(
         rule = ">= 0" if allow_zero else "> 0"
         raise ConfigError(
             f"{name} must have every diagonal entry {rule} (a positive-definite gain), "
-            f"got {gain.tolist()}",
+            f"got {check.short(gain)}",
             name=name,
             value=value,
         )

@@ -194,7 +194,7 @@ class FineMotionController(Controller):
                 f"stabilizer must be a finemotion Stabilizer, got {stabilizer!r}",
                 name="stabilizer",
             )
-        lam = np.asarray(lambda_d, dtype=float)
+        lam = np.asarray(check.real(lambda_d, "lambda_d"), dtype=float)
         self.config = FineMotionConfig(
             Kd=diagonal_gain(Kd, nv, "Kd"),
             Gamma=diagonal_gain(Gamma, p, "Gamma", allow_zero=True),

@@ -14,7 +14,8 @@ from __future__ import annotations
 import json
 import math
 import threading
-from collections.abc import Callable
+from collections import ChainMap
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
@@ -77,6 +78,7 @@ __all__ = [
     "check_against_robot",
     "moving_bodies",
     "resolve_path",
+    "robot_check_key",
 ]
 
 PLANNING_PERIOD = 1e-3
@@ -328,6 +330,39 @@ def check_against_robot(scenario: Scenario, where: str) -> None:
             ) from e
 
 
+def robot_check_key(scenario: Scenario) -> str:
+    """What [`check_against_robot`][finemotion.studies.build.check_against_robot] depends on,
+    as text: two scenarios with equal keys pass or fail it alike (a campaign checks each
+    distinct key once)."""
+    v = scenario.values
+    sized = {
+        f"{section}.{key}": len(value) if isinstance(value, list) else None
+        for section, key in (("start", "offset"), ("truth", "link_scales"))
+        for value in [v[section][key]]
+    }
+    sized.update(
+        {
+            f"gains.{key}": len(g) if isinstance(g := v["gains"][key], list) else None
+            for key in ("Kd", "Lambda", "Gamma")
+        }
+    )
+    robot = dict(v["robot"])
+    q_guess = robot["q_guess"]
+    robot["q_guess"] = len(q_guess) if isinstance(q_guess, list) else None
+    return json.dumps(
+        {
+            "robot": robot,
+            "source": str(scenario.source or ""),
+            "sized": sized,
+            "hardware": v["hardware"],
+            "given": scenario.raw.get("hardware"),
+            "period": v[""]["control_period"],
+        },
+        sort_keys=True,
+        default=repr,
+    )
+
+
 # ---------------------------------------------------------------------- the setup
 
 
@@ -350,15 +385,21 @@ def build_setup(scenario: Scenario) -> Setup:
     )
     nominal, surface, task, trajectory = _planned(key, threading.get_ident())
     model_scales = v["model"]
-    model = nominal.perturbed(
-        mass_scale=model_scales["mass_scale"], inertia_scale=model_scales["inertia_scale"]
-    )
     truth = v["truth"]
-    true_arm = nominal.perturbed(
-        mass_scale=truth["mass_scale"],
-        inertia_scale=truth["inertia_scale"],
-        link_scales=truth["link_scales"],
-    )
+    try:
+        model = nominal.perturbed(
+            mass_scale=model_scales["mass_scale"], inertia_scale=model_scales["inertia_scale"]
+        )
+    except ConfigError as e:
+        raise ConfigError(f"[model] {e}", name=f"model.{e.name}", value=e.value) from e
+    try:
+        true_arm = nominal.perturbed(
+            mass_scale=truth["mass_scale"],
+            inertia_scale=truth["inertia_scale"],
+            link_scales=truth["link_scales"],
+        )
+    except ConfigError as e:
+        raise ConfigError(f"[truth] {e}", name=f"truth.{e.name}", value=e.value) from e
     if truth["payload_mass"] > 0:
         true_arm = true_arm.with_payload(truth["payload_mass"], com=truth["payload_com"])
     push = np.array(truth["push"], dtype=float)
@@ -441,19 +482,19 @@ def _reach(robot: Robot, q: FloatArray, target: FloatArray) -> FloatArray:
 # ---------------------------------------------------------------------- controllers, plant
 
 
-def _sampled_sliding_mode(s: dict[str, Any], period: float | None) -> Stabilizer:
+def _sampled_sliding_mode(s: Mapping[str, Any], period: float | None) -> Stabilizer:
     return SampledSlidingModeStabilizer(
         s["a"],
         s["b"],
         s["nu"],
-        period or s["period"],
+        s["period"] if period is None else period,
         loop_gain=s["loop_gain"],
         compensation=s["compensation"],
         delay_periods=s["delay_periods"],
     )
 
 
-_STABILIZERS: dict[str, Callable[[dict[str, Any], float | None], Stabilizer]] = {
+_STABILIZERS: dict[str, Callable[[Mapping[str, Any], float | None], Stabilizer]] = {
     "sampled_sliding_mode": _sampled_sliding_mode,
     "sliding_mode": lambda s, _: SlidingModeStabilizer(
         s["a"], s["b"], s["nu"], s["boundary_layer"]
@@ -464,32 +505,28 @@ _STABILIZERS: dict[str, Callable[[dict[str, Any], float | None], Stabilizer]] = 
 }
 
 
-_SAMPLED_DEFAULTS = {"compensation": 1.0, "delay_periods": 0}
-
-
 def build_stabilizer(scenario: Scenario) -> Stabilizer | None:
     """The scenario's constraint stabilizer (the sampled one at the control period, or at
     ``[stabilizer] period`` under continuous control); ``None`` when the scenario names
-    no kind, for the controller to design it."""
-    s = dict(scenario.values["stabilizer"])
-    if s["delay_periods"] == "hardware":
+    no kind and no option, for the controller to design it.
+
+    The schema keeps in ``[stabilizer]`` only the keys of its kind
+    ([`STABILIZER_KEYS`][finemotion.studies.schema.STABILIZER_KEYS]), and this reads each.
+    """
+    s = scenario.values["stabilizer"]
+    period = scenario.values[""]["control_period"]
+    if "delay_periods" not in s:  # a kind without the sampled sliding mode's options
+        return _STABILIZERS[s["kind"]](s, period)
+    delay = s["delay_periods"]
+    if delay == "hardware":
         hardware = build_hardware(scenario)
-        s["delay_periods"] = 0 if hardware is None else hardware.delay_periods
-    options = {"compensation": s["compensation"], "delay_periods": s["delay_periods"]}
-    changed = [k for k, v in options.items() if v != _SAMPLED_DEFAULTS[k]]
+        delay = 0 if hardware is None else hardware.delay_periods
+    options = {"compensation": s["compensation"], "delay_periods": delay}
     if s["kind"] is None:
-        # The designed stabilizer, with the options given.
-        return (
-            design_stabilizer(scenario.values[""]["control_period"], **options) if changed else None
-        )
-    if changed and s["kind"] != "sampled_sliding_mode":
-        raise ConfigError(
-            f"[stabilizer] {changed[0]} is an option of kind 'sampled_sliding_mode', not "
-            f"{s['kind']!r}",
-            name=f"stabilizer.{changed[0]}",
-            value=options[changed[0]],
-        )
-    return _STABILIZERS[s["kind"]](s, scenario.values[""]["control_period"])
+        # The designed stabilizer, with the options given (None: the controller designs it).
+        changed = options != {"compensation": 1.0, "delay_periods": 0}
+        return design_stabilizer(period, **options) if changed else None
+    return _STABILIZERS[s["kind"]](ChainMap(options, s), period)
 
 
 _ADAPTATION_KEYS = ("physically_consistent", "dead_zone", "leakage", "leakage_kind")

@@ -9,22 +9,96 @@ study changed, a file without a header, a damaged line) is refused with
 [`JournalMismatchError`][finemotion.JournalMismatchError], which says how to start over. A last
 line cut
 by an interruption is removed before appending: its run simply runs again.
+
+A folder serves one command at a time: while a journal is open, and for the whole life of
+``finemotion run``, ``campaign`` and ``reproduce``, the folder's lock file
+(``.finemotion.lock``, an ``flock``, holding the holder's pid) is held, and a second command
+into the same folder is refused at once with
+[`FolderLockedError`][finemotion.FolderLockedError]. The lock file is removed on release; a
+holder that was killed leaves at most an unlocked file, which the next command takes over.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
-from collections.abc import Mapping
+import os
+import threading
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 from finemotion._strict_json import dumps
-from finemotion.errors import JournalMismatchError
+from finemotion.errors import FolderLockedError, JournalMismatchError
 
-__all__ = ["JOURNAL_NAME", "Journal"]
+__all__ = ["JOURNAL_NAME", "LOCK_NAME", "Journal", "locked_folder"]
 
 JOURNAL_NAME = "rows.jsonl"
+LOCK_NAME = ".finemotion.lock"
 _KIND = "finemotion-study-journal"
+
+_held: dict[Path, tuple[int, int]] = {}
+"""The folders this process holds: resolved folder -> (lock file descriptor, holds)."""
+_held_guard = threading.Lock()
+
+
+def _holder(path: Path) -> int | None:
+    try:
+        return int(path.read_text(encoding="ascii").strip())
+    except (OSError, ValueError):
+        return None
+
+
+def _acquire(folder: Path) -> int:
+    """The descriptor of ``folder``'s lock file, locked by this process, its pid written in.
+
+    Raises:
+        FolderLockedError: another process holds it.
+    """
+    path = folder / LOCK_NAME
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise FolderLockedError(folder, _holder(path)) from None
+        # The holder before us may have removed the file between our open and our lock:
+        # the lock is then on a file no one else sees, so take the one at the path again.
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode("ascii"))
+            return fd
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def locked_folder(folder: str | os.PathLike[str]) -> Iterator[Path]:
+    """Hold ``folder``'s lock while the block runs (re-entrant within this process).
+
+    Raises:
+        FolderLockedError: another process holds it (its pid named).
+    """
+    key = Path(folder).resolve()
+    with _held_guard:
+        fd, holds = _held.get(key) or (_acquire(key), 0)
+        _held[key] = (fd, holds + 1)
+    try:
+        yield Path(folder)
+    finally:
+        with _held_guard:
+            fd, holds = _held.pop(key)
+            if holds > 1:
+                _held[key] = (fd, holds - 1)
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    (key / LOCK_NAME).unlink()
+                os.close(fd)  # releases the lock, once the file is gone
 
 
 class Journal:
@@ -37,12 +111,22 @@ class Journal:
         restart: discard an existing journal instead of resuming it.
 
     Raises:
+        FolderLockedError: another process writes into the folder.
         JournalMismatchError: the folder's journal belongs to another question.
     """
 
     def __init__(
         self, folder: Path, fingerprint: str, study: str, *, restart: bool = False
     ) -> None:
+        self._lock = contextlib.ExitStack()
+        self._lock.enter_context(locked_folder(folder))
+        try:
+            self._open(folder, fingerprint, study, restart=restart)
+        except BaseException:
+            self._lock.close()
+            raise
+
+    def _open(self, folder: Path, fingerprint: str, study: str, *, restart: bool) -> None:
         self.path = folder / JOURNAL_NAME
         self.fingerprint = fingerprint
         self.study = study
@@ -105,5 +189,8 @@ class Journal:
         self._file.flush()
 
     def close(self) -> None:
-        """Close the file."""
-        self._file.close()
+        """Close the file and release the folder."""
+        try:
+            self._file.close()
+        finally:
+            self._lock.close()

@@ -351,9 +351,9 @@ def _report(result: StudyResult, summary: Mapping[str, Any], figures: Iterable[s
         "",
         "| conditions | controller | outcome | first contact [s] | max penetration [mm] "
         "| max contact force [N] | max abs(phi) [mm] | band error after "
-        f"{study.settle_time:g} s [mm] | final tracking error [mm] | RMS torque [N m] "
-        "| torque variation [N m] | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"{study.settle_time:g} s [mm] | tracking error after {study.settle_time:g} s [mm] "
+        "| final tracking error [mm] | RMS torque [N m] | torque variation [N m] | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result.rows:
         if r["variant"] not in MAIN_VARIANTS:
@@ -362,7 +362,8 @@ def _report(result: StudyResult, summary: Mapping[str, Any], figures: Iterable[s
             f"| {r['variant']} | {r['controller']} | {outcome_cell(r)} | "
             f"{fmt(r['first_contact_s'])} | {fmt(r['max_penetration_m'], 1e3)} | "
             f"{fmt(r['max_contact_force_N'], digits=1)} | {fmt(r['max_abs_phi_m'], 1e3)} | "
-            f"{fmt(r['band_error_m'], 1e3)} | {fmt(r['final_tracking_error_m'], 1e3)} | "
+            f"{fmt(r['band_error_m'], 1e3)} | {fmt(r['tracking_error_m'], 1e3)} | "
+            f"{fmt(r['final_tracking_error_m'], 1e3)} | "
             f"{fmt(r['rms_torque_Nm'], digits=1)} | {fmt(r['torque_variation_Nm'], digits=1)} | "
             f"{r['status']} |"
         )
@@ -382,14 +383,16 @@ def _report(result: StudyResult, summary: Mapping[str, Any], figures: Iterable[s
         "Every variant, every controller (the verdict as above).",
         "",
         "| conditions | controller | outcome | first contact [s] | max contact force [N] "
-        f"| band error after {study.settle_time:g} s [mm] | status |",
-        "|---|---|---|---|---|---|---|",
+        f"| band error after {study.settle_time:g} s [mm] "
+        f"| tracking error after {study.settle_time:g} s [mm] | status |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in result.rows:
         lines.append(
             f"| {r['variant']} | {r['controller']} | {outcome_cell(r)} | "
             f"{fmt(r['first_contact_s'])} | {fmt(r['max_contact_force_N'], digits=1)} | "
-            f"{fmt(r['band_error_m'], 1e3)} | {r['status']} |"
+            f"{fmt(r['band_error_m'], 1e3)} | {fmt(r['tracking_error_m'], 1e3)} | "
+            f"{r['status']} |"
         )
     lines += ["", "## Success rates over the variants", "", *rates_lines(result)]
     lines += ["", "## Figures", ""]

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from finemotion.errors import ConfigError, FinemotionError
+from finemotion.results import TRACKING_FRACTION
 from finemotion.studies.outputs import skip, write_figure, write_json, write_text
 from finemotion.studies.runner import ROW_COLUMNS, StudyResult, wilson_interval
 from finemotion.studies.schema import Study, Task
@@ -55,25 +56,61 @@ def _contact_cell(row: Mapping[str, Any]) -> str:
 def rates_lines(result: StudyResult, rows: Sequence[Mapping[str, Any]] | None = None) -> list[str]:
     """The success-rate table of a study (Wilson intervals, contacts, failures by cause)."""
     lines = [
-        "| controller | runs | successes | rate | 95 % interval | contacts | not completed "
-        "| diverged | errors |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| controller | runs | successes | rate | 95 % interval | contacts | out of the band "
+        "| off the path | not completed | diverged | errors |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result.rates(rows):
         lines.append(
             f"| {r['controller']} | {r['runs']} | {r['successes']} | {fmt(r['rate'])} | "
             f"[{fmt(r['wilson_low'])}, {fmt(r['wilson_high'])}] | {r['contacts']} | "
-            f"{r['not_completed']} | {r['diverged']} | {r['errors']} |"
+            f"{r['out_of_band']} | {r['off_path']} | {r['not_completed']} | {r['diverged']} | "
+            f"{r['errors']} |"
         )
+    return lines
+
+
+def errors_lines(result: StudyResult) -> list[str]:
+    """Per controller, the band and tracking errors after the settle time over its measured
+    runs (median and largest, in mm) and the tracking bounds they were judged against."""
+    settle = f"{result.study.settle_time:g} s"
+    lines = [
+        f"| controller | band error after {settle}: median, max [mm] | tracking error after "
+        f"{settle}: median, max [mm] | tracking bound [mm] |",
+        "|---|---|---|---|",
+    ]
+    for name in result.study.controllers:
+        mine = [r for r in result.rows if r["controller"] == name]
+        cells = []
+        for key in ("band_error_m", "tracking_error_m"):
+            values = [float(r[key]) for r in mine if r.get(key) is not None]
+            cells.append(
+                f"{fmt(float(np.median(values)), 1e3)}, {fmt(max(values), 1e3)}" if values else "-"
+            )
+        bounds = [float(r["tracking_bound_m"]) for r in mine if r.get("tracking_bound_m")]
+        if not bounds:
+            cells.append("-")
+        elif max(bounds) - min(bounds) <= 1e-9 * max(bounds):
+            cells.append(fmt(bounds[0], 1e3))
+        else:
+            cells.append(f"{fmt(min(bounds), 1e3)} to {fmt(max(bounds), 1e3)}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return lines
 
 
 def _verdict_words(result: StudyResult) -> str:
     s = result.study
+    if s.tracking_bound is None:
+        tracking = (
+            f"within {TRACKING_FRACTION:.0%} of the desired path's length "
+            "of where the path wants it"
+        )
+    else:
+        tracking = f"within {1e3 * s.tracking_bound:g} mm of where the path wants it"
     return (
-        f"Success: the run completed, never touched the object, and |phi| <= "
-        f"{1e3 * s.band:g} mm from {s.settle_time:g} s on; a metric that was not measured "
-        "(shown as -) fails."
+        f"Success: the run completed, never touched the object, |phi| <= "
+        f"{1e3 * s.band:g} mm and the tool {tracking}, from {s.settle_time:g} s on; a metric "
+        "that was not measured (shown as -) fails."
     )
 
 
@@ -162,18 +199,21 @@ def _run_report(result: StudyResult, figures: Iterable[str]) -> str:
         f"Plant: {study.scenario.values['']['plant']}. {_verdict_words(result)}",
         "",
         "| condition | controller | outcome | first contact [s] | band error after "
-        f"{study.settle_time:g} s [mm] | max abs(phi) [mm] | max contact force [N] | status |",
-        "|---|---|---|---|---|---|---|---|",
+        f"{study.settle_time:g} s [mm] | tracking error after {study.settle_time:g} s [mm] "
+        "| tracking bound [mm] | max abs(phi) [mm] | max contact force [N] | status |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result.rows:
         lines.append(
             f"| {r['variant'] if r['variant'] is not None else r['condition']} | "
             f"{r['controller']} | {outcome_cell(r)} | {_contact_cell(r)} | "
-            f"{fmt(r['band_error_m'], 1e3)} | {fmt(r['max_abs_phi_m'], 1e3)} | "
+            f"{fmt(r['band_error_m'], 1e3)} | {fmt(r['tracking_error_m'], 1e3)} | "
+            f"{fmt(r['tracking_bound_m'], 1e3)} | {fmt(r['max_abs_phi_m'], 1e3)} | "
             f"{fmt(r['max_contact_force_N'], digits=1)} | {r['status']} |"
         )
     lines += _hardware_lines(result)
     lines += ["", "## Success rates", "", *rates_lines(result), ""]
+    lines += ["## Errors after the settle time", "", *errors_lines(result), ""]
     lines += gains_lines(result)
     captions = {
         "clearance.png": "Clearance of the tool to the object [mm] against time [s], every "
@@ -422,6 +462,7 @@ def _campaign_report(result: StudyResult, table_name: str, figures: Sequence[str
         lines += [f"- `{d.key}`: {d.spec()}" for d in c.vary]
         lines += ["", "## Success rates", "", *rates_lines(result)]
         lines += _breakdowns(result)
+    lines += ["", "## Errors after the settle time", "", *errors_lines(result)]
     lines += ["", f"The table, one row per condition x controller: `{table_name}`.", ""]
     captions = _campaign_captions(result)
     for name in figures:

@@ -71,6 +71,9 @@ ROW_COLUMNS = (
     "band_error_m",
     "settle_time_s",
     "band_m",
+    "tracking_error_m",
+    "tracking_bound_m",
+    "path_length_m",
     "max_penetration_m",
     "max_abs_phi_m",
     "final_tracking_error_m",
@@ -137,7 +140,11 @@ def execute(
             row["message"] = _with_warnings(f"{type(e).__name__}: {e}", caught)
             row["reason"] = f"the run could not be built or run ({type(e).__name__})"
             return row, None
-    summary = result.summary(settle_time=scenario.settle_time, band=scenario.band)
+    summary = result.summary(
+        settle_time=scenario.settle_time,
+        band=scenario.band,
+        tracking_bound=scenario.tracking_bound,
+    )
     row.update({k: v for k, v in summary.items() if k in ROW_COLUMNS})
     row["message"] = _with_warnings(row["message"], caught)
     return row, result if keep_result else None
@@ -287,7 +294,9 @@ class StudyResult:
 
     def rates(self, rows: Sequence[Mapping[str, Any]] | None = None) -> list[dict[str, Any]]:
         """Per controller: runs, successes, rate and its 95 % Wilson interval, and how many
-        runs touched the object, diverged, did not complete, or could not run (errors)."""
+        runs touched the object, left the band (completed without contact, with a band
+        error above the band), left the path (completed, with a tracking error above the
+        bound), diverged, did not complete, or could not run (errors)."""
         rows = self.rows if rows is None else rows
         out = []
         for name in self.study.controllers:
@@ -303,6 +312,8 @@ class StudyResult:
                     "wilson_low": low,
                     "wilson_high": high,
                     "contacts": sum(r["contact"] is True for r in mine),
+                    "out_of_band": sum(_out_of_band(r) for r in mine),
+                    "off_path": sum(_off_path(r) for r in mine),
                     "not_completed": sum(r["status"] != "completed" for r in mine),
                     "diverged": sum(r["status"] == "diverged" for r in mine),
                     "errors": sum(r["status"] == "error" for r in mine),
@@ -326,6 +337,29 @@ class StudyResult:
             c for c in frame.columns if c not in ROW_COLUMNS
         ]
         return frame[columns]
+
+
+def _out_of_band(row: Mapping[str, Any]) -> bool:
+    """Whether a completed run that never touched left the band after the settle time."""
+    error, band = row.get("band_error_m"), row.get("band_m")
+    return (
+        row["status"] == "completed"
+        and row["contact"] is False
+        and error is not None
+        and band is not None
+        and float(error) > float(band)
+    )
+
+
+def _off_path(row: Mapping[str, Any]) -> bool:
+    """Whether a completed run's tool was further from its path than the bound allows."""
+    error, bound = row.get("tracking_error_m"), row.get("tracking_bound_m")
+    return (
+        row["status"] == "completed"
+        and error is not None
+        and bound is not None
+        and float(error) > float(bound)
+    )
 
 
 def run_study(
@@ -397,7 +431,8 @@ def run_study(
     lost: list[tuple[int, BaseException]] = []
     try:
         if pending:
-            with open_executor(executor, max_workers) as pool:
+            tasks = len({r.condition for r in pending})  # one future per condition
+            with open_executor(executor, max_workers, tasks=tasks) as pool:
                 batches: dict[int, list[Run]] = {}
                 for r in pending:
                     batches.setdefault(r.condition, []).append(r)

@@ -20,29 +20,34 @@ anything is built or run.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import math
 import os
 import re
+import reprlib
 import sys
 from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from finemotion.errors import ConfigError
+from finemotion.errors import ConfigError, FinemotionError
 from finemotion.hardware import PRESETS, VELOCITY_ESTIMATES
 from finemotion.simulation import MAX_STEPS
 from finemotion.studies.build import (
     PLANNING_PERIOD,
+    build_path,
+    build_surface,
     check_against_robot,
     moving_bodies,
     resolve_path,
+    robot_check_key,
 )
 from finemotion.trajectory.planning import MAX_PLAN_SAMPLES
 
@@ -54,11 +59,21 @@ else:  # pragma: no cover - Python 3.10
 __all__ = [
     "CONTROLLER_KINDS",
     "DISTRIBUTIONS",
+    "MAX_DEPTH",
     "MAX_DURATION",
+    "MAX_FORCE",
+    "MAX_LENGTH",
+    "MAX_MAGNITUDE",
+    "MAX_PAYLOAD",
     "MAX_SAMPLES",
+    "MAX_SPEED",
+    "PATH_KEYS",
     "PATH_KINDS",
     "PUSH_KEYS",
+    "SCALE_RANGE",
+    "STABILIZER_KEYS",
     "STABILIZER_KINDS",
+    "SURFACE_KEYS",
     "SURFACE_KINDS",
     "Scenario",
     "Study",
@@ -83,6 +98,47 @@ PATH_KINDS = {
 STABILIZER_KINDS = ("sampled_sliding_mode", "sliding_mode", "baumgarte", "pid", "none")
 PLANT_KINDS = ("pinocchio", "mujoco")
 
+SURFACE_KEYS: dict[str, tuple[str, ...]] = {
+    "plane": ("point", "normal"),
+    "sphere": ("center", "radius"),
+    "cylinder": ("point", "axis", "radius"),
+    "wave": ("amplitude", "wavelength_x", "wavelength_y", "height"),
+}
+"""The ``[surface]`` keys of each kind, beside ``kind`` and ``clearance``; any other is
+refused."""
+
+PATH_KEYS: dict[str, tuple[str, ...]] = {
+    "slide": ("start", "direction", "ramp_time"),
+    "raster": ("origin", "along", "across", "length", "width", "lines"),
+    "arc": ("directions", "ramp_time"),
+    "arcs": ("directions",),
+    "helix": ("start_angle", "start_height", "pitch", "reference", "ramp_time"),
+}
+"""The ``[path]`` keys of each kind, beside ``kind`` and ``speed``; any other is refused
+(a raster and the legs of ``arcs`` go rest to rest: they take no ``ramp_time``)."""
+
+STABILIZER_KEYS: dict[str | None, tuple[str, ...]] = {
+    None: ("delay_periods", "compensation"),
+    "sampled_sliding_mode": (
+        "a",
+        "b",
+        "nu",
+        "loop_gain",
+        "period",
+        "delay_periods",
+        "compensation",
+    ),
+    "sliding_mode": ("a", "b", "nu", "boundary_layer"),
+    "baumgarte": ("a", "b"),
+    "pid": ("kp", "ki", "kd"),
+    "none": (),
+}
+"""The ``[stabilizer]`` keys of each kind, beside ``kind``; any other is refused. No kind
+(``None``) is the designed stabilizer (the sampled sliding mode, its gains designed from the
+control period), which takes only its two options; ``period`` is the sampled sliding
+mode's period under continuous control only (under sampled control it runs at the control
+period)."""
+
 DISTRIBUTIONS = ("uniform", "normal", "choice", "direction")
 """The distributions of a ``[vary]`` entry."""
 
@@ -99,52 +155,152 @@ MAX_SAMPLES = 20_000
 MAX_SIZE = 1_000
 """The largest ``size`` of a drawn vector, and the most raster lines."""
 
+MAX_MAGNITUDE = 1e12
+"""The largest magnitude of any number in a study file (a product of two stays finite)."""
+
+MAX_LENGTH = 1e3
+"""The largest coordinate, length or joint position in a study file [m or rad]."""
+
+MAX_SPEED = 100.0
+"""The fastest path a study file may ask for [m/s]."""
+
+SCALE_RANGE = (1e-6, 1e6)
+"""The range of the mass, inertia and link scales of ``[model]`` and ``[truth]``."""
+
+MAX_PAYLOAD = 1e3
+"""The heaviest payload [kg]."""
+
+MAX_FORCE = 1e6
+"""The largest push component [N]."""
+
+MAX_DEPTH = 32
+"""The deepest nesting of tables and lists in a study file."""
+
+MAX_ENTRIES = 100_000
+"""The most tables, lists and values in a study file."""
+
+MAX_FILE_BYTES = 4_000_000
+"""The largest study file [bytes]."""
+
+NORMAL_SPAN = 6.0
+"""A ``normal = [mean, std]`` draw is checked against its key over ``mean +- 6 std``."""
+
 _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\Z")
+_REPR = reprlib.Repr()
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = 6
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlevel = 3
+
+
+def _short(value: Any) -> str:
+    """A bounded repr of a value for messages."""
+    return _REPR.repr(value)
+
+
+def _g(x: float) -> str:
+    return f"{x:g}".replace("e+0", "e").replace("e-0", "e-").replace("e+", "e")
+
 
 # ---------------------------------------------------------------------- value checks
 
 
 def _number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and abs(value) <= MAX_MAGNITUDE
+    )
 
 
 def _integer(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def _vector(size: int) -> Callable[[Any], bool]:
-    return lambda v: isinstance(v, list) and len(v) == size and all(_number(x) for x in v)
+def _within(low: float, high: float) -> Callable[[Any], bool]:
+    return lambda x: _number(x) and low <= x <= high
+
+
+def _vector(size: int, bound: float = MAX_MAGNITUDE) -> Callable[[Any], bool]:
+    return lambda v: (
+        isinstance(v, list) and len(v) == size and all(_number(x) and abs(x) <= bound for x in v)
+    )
+
+
+def _direction(value: Any) -> bool:
+    """Three bounded numbers whose norm is not zero."""
+    return _vector(3, MAX_LENGTH)(value) and math.hypot(*value) >= 1e-9
 
 
 def _gain(allow_zero: bool) -> Callable[[Any], bool]:
     def ok(x: Any) -> bool:
         return _number(x) and (x >= 0 if allow_zero else x > 0)
 
-    return lambda v: ok(v) or (isinstance(v, list) and bool(v) and all(ok(x) for x in v))
+    return lambda v: (
+        ok(v) or (isinstance(v, list) and 0 < len(v) <= MAX_SIZE and all(ok(x) for x in v))
+    )
 
 
 def _controllers(value: Any) -> bool:
     if isinstance(value, list):
-        return bool(value) and all(x in CONTROLLER_KINDS for x in value)
+        return (
+            bool(value)
+            and all(isinstance(x, str) and x in CONTROLLER_KINDS for x in value)
+            and len(set(value)) == len(value)  # a name twice would be one run
+        )
     return isinstance(value, dict) and bool(value)
 
 
+_L, _LOW, _HIGH = _g(MAX_LENGTH), *(_g(x) for x in SCALE_RANGE)
 _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "str": (lambda v: isinstance(v, str) and bool(v), "a non-empty string"),
     "text": (lambda v: isinstance(v, str), "a string"),
-    "number": (_number, "a number"),
-    "positive": (lambda v: _number(v) and v > 0, "a number > 0"),
-    "non_negative": (lambda v: _number(v) and v >= 0, "a number >= 0"),
-    "unit_interval": (lambda v: _number(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "number": (_number, f"a number, |x| <= {_g(MAX_MAGNITUDE)}"),
+    "positive": (lambda v: _number(v) and v > 0, f"a number > 0 and <= {_g(MAX_MAGNITUDE)}"),
+    "non_negative": (
+        lambda v: _number(v) and v >= 0,
+        f"a number >= 0 and <= {_g(MAX_MAGNITUDE)}",
+    ),
+    "unit_interval": (_within(0.0, 1.0), "a number in [0, 1]"),
+    "loop_gain": (lambda v: _number(v) and 0 < v <= 1, "a number in (0, 1]"),
     "duration": (
         lambda v: _number(v) and 0 < v <= MAX_DURATION,
-        f"a number > 0 and <= {MAX_DURATION:g} [s]",
+        f"a number > 0 and <= {_g(MAX_DURATION)} [s]",
+    ),
+    "time": (_within(0.0, MAX_DURATION), f"a time in [0, {_g(MAX_DURATION)}] [s]"),
+    "length": (
+        lambda v: _number(v) and 0 < v <= MAX_LENGTH,
+        f"a length > 0 and <= {_L} [m]",
+    ),
+    "signed_length": (_within(-MAX_LENGTH, MAX_LENGTH), f"a number in [-{_L}, {_L}] [m]"),
+    "speed": (
+        lambda v: _number(v) and 0 < v <= MAX_SPEED,
+        f"a speed > 0 and <= {_g(MAX_SPEED)} [m/s]",
+    ),
+    "scale": (_within(*SCALE_RANGE), f"a factor in [{_LOW}, {_HIGH}]"),
+    "scales": (
+        lambda v: (
+            isinstance(v, list)
+            and 0 < len(v) <= MAX_SIZE
+            and all(_within(*SCALE_RANGE)(x) for x in v)
+        ),
+        f"a list of factors, each in [{_LOW}, {_HIGH}]",
+    ),
+    "mass": (_within(0.0, MAX_PAYLOAD), f"a mass in [0, {_g(MAX_PAYLOAD)}] [kg]"),
+    "push_magnitude": (
+        _within(-MAX_FORCE, MAX_FORCE),
+        f"a force in [-{_g(MAX_FORCE)}, {_g(MAX_FORCE)}] [N]",
+    ),
+    "force": (
+        _vector(3, MAX_FORCE),
+        f"a list of 3 force components, each in [-{_g(MAX_FORCE)}, {_g(MAX_FORCE)}] [N]",
     ),
     "lines": (
         lambda v: _integer(v) and 2 <= v <= MAX_SIZE,
         f"an integer from 2 to {MAX_SIZE}",
     ),
-    "vector3": (_vector(3), "a list of 3 numbers"),
+    "position": (_vector(3, MAX_LENGTH), f"a list of 3 coordinates, each in [-{_L}, {_L}] [m]"),
+    "direction": (_direction, f"a direction: 3 numbers, each in [-{_L}, {_L}], not all zero"),
     "bool": (lambda v: isinstance(v, bool), "true or false"),
     "gain": (_gain(False), "a number > 0 or a list of them"),
     "gain0": (_gain(True), "a number >= 0 or a list of them"),
@@ -154,28 +310,41 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     ),
     "controllers": (
         _controllers,
-        f"a list of {', '.join(CONTROLLER_KINDS)}, or [controllers.NAME] tables",
+        f"a list of distinct {', '.join(CONTROLLER_KINDS)}, or [controllers.NAME] tables",
     ),
     "period": (
-        lambda v: v == "continuous" or (_number(v) and v > 0),
-        'a number > 0 [s], or "continuous"',
+        lambda v: v == "continuous" or (_number(v) and 0 < v <= MAX_DURATION),
+        f'a number > 0 and <= {_g(MAX_DURATION)} [s], or "continuous"',
     ),
-    "plant": (lambda v: v in PLANT_KINDS, f"one of {', '.join(PLANT_KINDS)}"),
-    "surface_kind": (lambda v: v in SURFACE_KINDS, f"one of {', '.join(SURFACE_KINDS)}"),
+    "plant": (
+        lambda v: isinstance(v, str) and v in PLANT_KINDS,
+        f"one of {', '.join(PLANT_KINDS)}",
+    ),
+    "surface_kind": (
+        lambda v: isinstance(v, str) and v in SURFACE_KINDS,
+        f"one of {', '.join(SURFACE_KINDS)}",
+    ),
+    "path_kind": (
+        lambda v: isinstance(v, str) and v in PATH_KEYS,
+        f"one of {', '.join(PATH_KEYS)}",
+    ),
     "stabilizer_kind": (
-        lambda v: v in STABILIZER_KINDS,
+        lambda v: isinstance(v, str) and v in STABILIZER_KINDS,
         f"one of {', '.join(STABILIZER_KINDS)}",
     ),
-    "multiplier": (lambda v: v in ("estimate", "initial"), "'estimate' or 'initial'"),
+    "multiplier": (
+        lambda v: isinstance(v, str) and v in ("estimate", "initial"),
+        "'estimate' or 'initial'",
+    ),
     "count": (lambda v: _integer(v) and 0 < v <= 2**40, "a whole number > 0"),
-    "leakage_kind": (lambda v: v in ("sigma", "e"), "'sigma' or 'e'"),
+    "leakage_kind": (lambda v: isinstance(v, str) and v in ("sigma", "e"), "'sigma' or 'e'"),
     "periods": (lambda v: _integer(v) and 0 <= v <= 1000, "a whole number from 0 to 1000"),
     "delay_compensation": (
         lambda v: v == "hardware" or (_integer(v) and 0 <= v <= 1000),
         "a whole number from 0 to 1000, or 'hardware' (the [hardware] delay)",
     ),
     "velocity_kind": (
-        lambda v: v in VELOCITY_ESTIMATES,
+        lambda v: isinstance(v, str) and v in VELOCITY_ESTIMATES,
         ", ".join(f"'{v}'" for v in VELOCITY_ESTIMATES[:-1]) + f" or '{VELOCITY_ESTIMATES[-1]}'",
     ),
     "torque_limits": (
@@ -183,20 +352,21 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
         "'urdf', a number > 0 or a list of them [N m]",
     ),
     "integer": (lambda v: _integer(v) and 0 <= v < 2**32, "a whole number >= 0"),
-    "hardware_preset": (lambda v: v in PRESETS, f"one of {', '.join(PRESETS)}"),
-    "vector_any": (
-        lambda v: isinstance(v, list) and 0 < len(v) <= MAX_SIZE and all(_number(x) for x in v),
-        "a list of numbers",
+    "hardware_preset": (
+        lambda v: isinstance(v, str) and v in PRESETS,
+        f"one of {', '.join(PRESETS)}",
     ),
-    "vector_positive": (
+    "vector_any": (
         lambda v: (
-            isinstance(v, list) and 0 < len(v) <= MAX_SIZE and all(_number(x) and x > 0 for x in v)
+            isinstance(v, list)
+            and 0 < len(v) <= MAX_SIZE
+            and all(_number(x) and abs(x) <= MAX_LENGTH for x in v)
         ),
-        "a list of numbers > 0",
+        f"a list of numbers, each in [-{_L}, {_L}]",
     ),
     "directions": (
-        lambda v: isinstance(v, list) and 2 <= len(v) <= MAX_SIZE and all(_vector(3)(x) for x in v),
-        "a list of at least 2 directions [x, y, z]",
+        lambda v: isinstance(v, list) and 2 <= len(v) <= MAX_SIZE and all(_direction(x) for x in v),
+        "a list of at least 2 directions [x, y, z], none zero",
     ),
     "locked_joints": (
         lambda v: (
@@ -215,7 +385,9 @@ _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     ),
 }
 
-# section -> key -> (check, required, default)
+# section -> key -> (check, required, default); the keys of [surface], [path] and
+# [stabilizer] apply by kind (SURFACE_KEYS, PATH_KEYS, STABILIZER_KEYS), and a required
+# key of a kind is one whose default is None.
 _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
     "": {
         "name": ("str", True, None),
@@ -225,14 +397,17 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "control_period": ("period", False, None),
         "controllers": ("controllers", False, list(CONTROLLER_KINDS)),
         "plant": ("plant", False, "pinocchio"),
-        "settle_time": ("non_negative", False, 0.5),
-        "band": ("positive", False, None),
+        "settle_time": ("time", False, 0.5),
+        "band": ("length", False, None),
+        # The verdict's tracking bound [m]; None: a quarter of the path's length, see
+        # SimulationResult.outcome.
+        "tracking_bound": ("length", False, None),
     },
     "robot": {
         "example": ("str", False, None),
         "urdf": ("str", False, None),
         "tool_frame": ("str", False, None),
-        "tool_offset": ("vector3", False, [0.0, 0.0, 0.0]),
+        "tool_offset": ("position", False, [0.0, 0.0, 0.0]),
         "q_guess": ("vector_any", False, None),
         "paper_arm": ("bool", False, False),
         "locked_joints": ("locked_joints", False, None),
@@ -240,39 +415,39 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "reference_posture": ("vector_any", False, None),
     },
     "model": {
-        "mass_scale": ("positive", False, 1.0),
-        "inertia_scale": ("positive", False, 1.0),
+        "mass_scale": ("scale", False, 1.0),
+        "inertia_scale": ("scale", False, 1.0),
     },
     "surface": {
         "kind": ("surface_kind", True, None),
-        "clearance": ("non_negative", True, None),
-        "point": ("vector3", False, None),
-        "normal": ("vector3", False, None),
-        "center": ("vector3", False, None),
-        "radius": ("positive", False, None),
-        "axis": ("vector3", False, None),
-        "height": ("number", False, 0.0),
-        "amplitude": ("number", False, None),
-        "wavelength_x": ("positive", False, None),
-        "wavelength_y": ("positive", False, None),
+        "clearance": ("length", True, None),
+        "point": ("position", False, None),
+        "normal": ("direction", False, None),
+        "center": ("position", False, None),
+        "radius": ("length", False, None),
+        "axis": ("direction", False, None),
+        "height": ("signed_length", False, 0.0),
+        "amplitude": ("signed_length", False, None),
+        "wavelength_x": ("length", False, None),
+        "wavelength_y": ("length", False, None),
     },
     "path": {
-        "kind": ("str", True, None),
-        "start": ("vector3", False, None),
-        "direction": ("vector3", False, None),
-        "speed": ("positive", True, None),
-        "ramp_time": ("non_negative", False, 0.0),
-        "origin": ("vector3", False, None),
-        "along": ("vector3", False, None),
-        "across": ("vector3", False, None),
-        "length": ("positive", False, None),
-        "width": ("positive", False, None),
+        "kind": ("path_kind", True, None),
+        "start": ("position", False, None),
+        "direction": ("direction", False, None),
+        "speed": ("speed", True, None),
+        "ramp_time": ("time", False, 0.0),
+        "origin": ("position", False, None),
+        "along": ("direction", False, None),
+        "across": ("direction", False, None),
+        "length": ("length", False, None),
+        "width": ("length", False, None),
         "lines": ("lines", False, None),
         "directions": ("directions", False, None),
         "start_angle": ("number", False, 0.0),
-        "start_height": ("number", False, 0.0),
-        "pitch": ("number", False, 0.0),
-        "reference": ("vector3", False, [1.0, 0.0, 0.0]),
+        "start_height": ("signed_length", False, 0.0),
+        "pitch": ("signed_length", False, 0.0),
+        "reference": ("direction", False, [1.0, 0.0, 0.0]),
     },
     # A gain left out (None) is designed from the model, the trajectory and the period.
     "gains": {
@@ -298,20 +473,20 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "kp": ("positive", False, 100.0),
         "ki": ("non_negative", False, 0.0),
         "kd": ("non_negative", False, 20.0),
-        "period": ("positive", False, 1e-3),
-        "loop_gain": ("positive", False, 0.5),
+        "period": ("duration", False, 1e-3),
+        "loop_gain": ("loop_gain", False, 0.5),
         "delay_periods": ("delay_compensation", False, 0),
         "compensation": ("unit_interval", False, 1.0),
     },
     "truth": {
-        "mass_scale": ("positive", False, 1.0),
-        "inertia_scale": ("positive", False, 1.0),
-        "payload_mass": ("non_negative", False, 0.0),
-        "payload_com": ("vector3", False, [0.0, 0.0, 0.0]),
-        "link_scales": ("vector_positive", False, None),
-        "push": ("vector3", False, [0.0, 0.0, 0.0]),
-        "push_start": ("non_negative", False, 1.0),
-        "push_end": ("non_negative", False, 1.5),
+        "mass_scale": ("scale", False, 1.0),
+        "inertia_scale": ("scale", False, 1.0),
+        "payload_mass": ("mass", False, 0.0),
+        "payload_com": ("position", False, [0.0, 0.0, 0.0]),
+        "link_scales": ("scales", False, None),
+        "push": ("force", False, [0.0, 0.0, 0.0]),
+        "push_start": ("time", False, 1.0),
+        "push_end": ("time", False, 1.5),
     },
     # Sensing, actuation and unmodelled friction (finemotion.Hardware); all off by default.
     "hardware": {
@@ -332,13 +507,13 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "seed": ("integer", False, 0),
         # Scales on the levels above (or the preset's), for campaigns that vary them.
         "friction_scale": ("non_negative", False, 1.0),
-        "torque_limit_scale": ("positive", False, 1.0),
-        "torque_rate_scale": ("positive", False, 1.0),
+        "torque_limit_scale": ("scale", False, 1.0),
+        "torque_rate_scale": ("scale", False, 1.0),
     },
     "start": {
         "offset": ("vector_any", False, None),
-        "along": ("number", False, 0.0),
-        "off": ("number", False, 0.0),
+        "along": ("signed_length", False, 0.0),
+        "off": ("signed_length", False, 0.0),
     },
     "outputs": {
         "figures": ("bool", False, True),
@@ -346,18 +521,17 @@ _SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
     },
 }
 _REQUIRED_SECTIONS = ("robot", "surface", "path")
-_SURFACE_NEEDS = {
-    "plane": ("point", "normal"),
-    "sphere": ("center", "radius"),
-    "cylinder": ("point", "axis", "radius"),
-    "wave": ("amplitude", "wavelength_x", "wavelength_y"),
+_KIND_SECTIONS: dict[str, Mapping[Any, tuple[str, ...]]] = {
+    "surface": SURFACE_KEYS,
+    "path": PATH_KEYS,
+    "stabilizer": STABILIZER_KEYS,
 }
-_PATH_NEEDS = {
-    "slide": ("start", "direction"),
-    "raster": ("origin", "along", "length", "width", "lines"),
-    "arc": ("directions",),
-    "arcs": ("directions",),
-    "helix": (),
+_EVERY_KIND = {"surface": ("kind", "clearance"), "path": ("kind", "speed"), "stabilizer": ("kind",)}
+_OPTIONAL = ("kind", "across")  # left out: the designed stabilizer, the raster's own across
+_DERIVED_CHECKS = {
+    "push.magnitude": "push_magnitude",
+    "push.direction": "direction",
+    "push.duration": "duration",
 }
 _STUDY_KEYS = ("scenario", "samples", "seed")
 _STUDY_SECTIONS = ("set", "vary", "variants")
@@ -365,6 +539,56 @@ _STUDY_SECTIONS = ("set", "vary", "variants")
 
 def _fail(where: str, message: str, key: str, value: Any = None) -> ConfigError:
     return ConfigError(f"{where}: {message}", name=key, value=value)
+
+
+def _check_structure(data: Any, where: str) -> None:
+    """Tables and lists nested at most `MAX_DEPTH` deep, at most `MAX_ENTRIES` in all, and
+    every table's keys strings (as in TOML); checked without recursion, before any copy.
+
+    Raises:
+        ConfigError: the first rule broken, with the path that breaks it.
+    """
+    pending: list[tuple[Any, int, str]] = [(data, 1, "")]
+    entries = 0
+    while pending:
+        value, depth, path = pending.pop()
+        entries += 1
+        if entries > MAX_ENTRIES:
+            raise _fail(
+                where,
+                f"more than {MAX_ENTRIES:,} values, lists and tables: a study file is small",
+                "study",
+            )
+        if isinstance(value, dict) or (depth == 1 and isinstance(value, Mapping)):
+            items: Iterator[tuple[Any, Any]] = iter(value.items())
+        elif isinstance(value, list):
+            items = iter(enumerate(value))
+        else:
+            continue
+        if depth > MAX_DEPTH:
+            raise _fail(
+                where,
+                f"tables and lists nested more than {MAX_DEPTH} deep (at {_short(path)})",
+                path.split(".", 1)[0] or "study",
+            )
+        for key, item in items:
+            if not isinstance(key, (str, int)) or (
+                isinstance(value, dict) and type(key) is not str
+            ):
+                raise _fail(
+                    where, f"keys are strings, got {_short(key)} at {_short(path)}", "study"
+                )
+            pending.append((item, depth + 1, f"{path}.{key}" if path else str(key)))
+
+
+def _copy(value: Any) -> Any:
+    """A copy of plain data (tables as dicts, lists; other values shared, as TOML's are
+    immutable); the nesting was bounded by `_check_structure`."""
+    if isinstance(value, dict):
+        return {k: _copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_copy(v) for v in value]
+    return value
 
 
 # ---------------------------------------------------------------------- one scenario
@@ -410,6 +634,14 @@ class Scenario:
         """From when the band is judged [s]."""
         return float(self.values[""]["settle_time"])
 
+    @property
+    def tracking_bound(self) -> float | None:
+        """The largest tracking error the verdict allows [m]: ``tracking_bound``, or
+        ``None`` for the default (a quarter of the desired path's length; see
+        [`SimulationResult.outcome`][finemotion.SimulationResult.outcome])."""
+        bound = self.values[""]["tracking_bound"]
+        return None if bound is None else float(bound)
+
     def with_changes(self, changes: Mapping[str, Any], *, where: str = "") -> Scenario:
         """This scenario with dotted-key changes applied (``"truth.mass_scale"``, ``"dt"``,
         the derived push keys), validated again."""
@@ -422,59 +654,218 @@ def parse_scenario(
 ) -> Scenario:
     """Validate one scenario given as a mapping (the parsed TOML, without study keys).
 
+    Every key is checked against its section, and in [surface], [path] and [stabilizer]
+    against the chosen kind ([`SURFACE_KEYS`][finemotion.studies.schema.SURFACE_KEYS],
+    [`PATH_KEYS`][finemotion.studies.schema.PATH_KEYS],
+    [`STABILIZER_KEYS`][finemotion.studies.schema.STABILIZER_KEYS]): a key that does not
+    apply is refused, never ignored. The scenario's ``values`` hold exactly the keys that
+    apply, defaults filled in.
+
     Raises:
         ConfigError: the first problem found, with the key, the value and what is allowed.
     """
     label_source = where or (str(source) if source is not None else "scenario")
     if not isinstance(data, Mapping):
-        raise _fail(label_source, f"a scenario is a table of keys, got {data!r}", "scenario")
-    values: dict[str, dict[str, Any]] = {}
+        raise _fail(label_source, f"a scenario is a table of keys, got {_short(data)}", "scenario")
+    _check_structure(data, label_source)
+    raw = _copy(data)
+    values = _copy(_validated(raw, label_source))
+    return Scenario(values=values, raw=raw, source=None if source is None else Path(source))
+
+
+def _validated(
+    raw: dict[str, Any],
+    where: str,
+    *,
+    base: Scenario | None = None,
+    changes: Mapping[str, Any] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """The checked values of a raw scenario (sharing its lists), its cross-checks passed,
+    and what the surface's and the path's builders refuse; with ``base`` and the
+    ``changes`` that made ``raw`` from it, only what they touch is checked again."""
+    touched = _touched(changes or {})
+    values = _checked_values(raw, where, None if base is None else base.values, touched)
+    _cross_check(values, where)
+    if base is None or touched & {"surface", "path"}:
+        problem = _geometry_problem(json.dumps({k: values[k] for k in ("surface", "path")}))
+        if problem is not None:
+            message, section, key, value = problem
+            raise _fail(where, f"[{section}] {message}", key, value)
+    return values
+
+
+def _checked_values(
+    data: dict[str, Any],
+    where: str,
+    base: dict[str, dict[str, Any]] | None = None,
+    touched: AbstractSet[str] = frozenset(),
+) -> dict[str, dict[str, Any]]:
+    """Each section's checked values: the keys given, then the defaults of the keys that
+    apply (sharing their lists with ``data`` and the defaults: copy before handing out).
+
+    With ``base`` (the checked values of the scenario that ``data`` changes), only the
+    ``touched`` sections ([`_touched`]) are checked again; the others are ``base``'s.
+    """
     top = {k: v for k, v in data.items() if not isinstance(v, dict) or k == "controllers"}
     sections = {k: v for k, v in data.items() if isinstance(v, dict) and k != "controllers"}
     unknown = [k for k in sections if k not in _SECTIONS]
     if unknown:
         raise _fail(
-            label_source,
-            f"unknown section [{unknown[0]}]; sections are {sorted(s for s in _SECTIONS if s)}",
+            where,
+            f"unknown section [{_short(unknown[0])[1:-1]}]; sections are "
+            f"{sorted(s for s in _SECTIONS if s)}",
             unknown[0],
         )
     for needed in _REQUIRED_SECTIONS:
         if needed not in sections:
-            raise _fail(label_source, f"missing section [{needed}]", needed)
-    for section, schema in _SECTIONS.items():
+            raise _fail(where, f"missing section [{needed}]", needed)
+    values: dict[str, dict[str, Any]] = {}
+    for section in _SECTIONS:
         given = top if section == "" else sections.get(section, {})
-        label = "top level" if section == "" else f"[{section}]"
-        for key in given:
-            if key not in schema:
-                raise _fail(
-                    label_source,
-                    f"unknown key '{key}' in {label}; allowed: {', '.join(sorted(schema))}",
-                    key,
-                    given[key],
-                )
-        checked: dict[str, Any] = {}
-        for key, (check, required, default) in schema.items():
-            if key not in given:
-                if required:
-                    raise _fail(label_source, f"missing key '{key}' in {label}", key)
-                checked[key] = copy.deepcopy(default)
-                continue
-            test, allowed = _CHECKS[check]
-            if not test(given[key]):
-                raise _fail(
-                    label_source,
-                    f"{label} key '{key}' must be {allowed}, got {given[key]!r}",
-                    key,
-                    given[key],
-                )
-            checked[key] = copy.deepcopy(given[key])
-        values[section] = checked
-    _cross_check(values, label_source)
-    return Scenario(
-        values=values,
-        raw=copy.deepcopy(dict(data)),
-        source=None if source is None else Path(source),
-    )
+        if base is not None and section not in touched:
+            values[section] = base[section]
+        else:
+            values[section] = _checked_section(section, given, values, where)
+    return values
+
+
+def _touched(changes: Mapping[str, Any]) -> set[str]:
+    """The sections dotted ``changes`` set, with those whose keys depend on them: the
+    stabilizer on the top level (its period), the path on the surface (its kind)."""
+    touched = {"truth" if k in PUSH_KEYS else k.rpartition(".")[0] for k in changes}
+    if "" in touched:
+        touched.add("stabilizer")
+    if "surface" in touched:
+        touched.add("path")
+    return touched
+
+
+def _checked_section(
+    section: str, given: dict[str, Any], values: dict[str, dict[str, Any]], where: str
+) -> dict[str, Any]:
+    """One section's checked values (``values``: the sections before it)."""
+    schema = _SECTIONS[section]
+    label = "top level" if section == "" else f"[{section}]"
+    for key in given:
+        if key not in schema:
+            raise _fail(
+                where,
+                f"unknown key {_short(key)} in {label}; allowed: {', '.join(sorted(schema))}",
+                key,
+                _short(given[key]),
+            )
+    keys: tuple[str, ...] = tuple(schema)
+    if section in _KIND_SECTIONS:
+        keys = _kind_keys(section, given, values, where)
+    checked: dict[str, Any] = {}
+    for key in keys:
+        check, required, default = schema[key]
+        if key not in given:
+            if required:
+                raise _fail(where, f"missing key '{key}' in {label}", key)
+            if section in _KIND_SECTIONS and default is None and key not in _OPTIONAL:
+                raise _fail(where, f"{label} kind '{checked['kind']}' needs key '{key}'", key)
+            checked[key] = default
+            continue
+        test, allowed = _CHECKS[check]
+        if not test(given[key]):
+            raise _fail(
+                where,
+                f"{label} key '{key}' must be {allowed}, got {_short(given[key])}",
+                key,
+                _short(given[key]),
+            )
+        checked[key] = given[key]
+    return checked
+
+
+def _kind_keys(
+    section: str, given: dict[str, Any], values: dict[str, dict[str, Any]], where: str
+) -> tuple[str, ...]:
+    """The keys of ``section`` that apply to its chosen kind (every given one must).
+
+    Raises:
+        ConfigError: a kind that is not one of the section's, or a key of another kind,
+            naming the kind, its keys and the kinds the key belongs to.
+    """
+    schema = _SECTIONS[section]
+    label = f"[{section}]"
+    kind = given.get("kind", schema["kind"][2])
+    test, allowed = _CHECKS[schema["kind"][0]]
+    if "kind" in given and not test(kind):
+        raise _fail(
+            where, f"{label} key 'kind' must be {allowed}, got {_short(kind)}", "kind", kind
+        )
+    if section == "path" and kind is not None:
+        surface = values["surface"]["kind"]
+        if kind not in PATH_KINDS[surface]:
+            raise _fail(
+                where,
+                f"[path] kind for a {surface} must be one of {', '.join(PATH_KINDS[surface])}, "
+                f"got {_short(kind)}",
+                "kind",
+                kind,
+            )
+    table: Mapping[Any, tuple[str, ...]] = _KIND_SECTIONS[section]
+    if kind not in table:  # a required kind left out: reported as missing
+        return _EVERY_KIND[section]
+    own = table[kind]
+    sampled = values[""]["control_period"] not in (None, "continuous")
+    if section == "stabilizer" and kind == "sampled_sliding_mode" and sampled:
+        own = tuple(k for k in own if k != "period")
+        if "period" in given:
+            raise _fail(
+                where,
+                "[stabilizer] 'period' is the sampled sliding mode's period under continuous "
+                "control; under sampled control (control_period = "
+                f"{_g(values['']['control_period'])} s) it runs at the control period, so "
+                "'period' would be ignored: remove it",
+                "period",
+                given["period"],
+            )
+    keys = (*_EVERY_KIND[section], *own)
+    for key in given:
+        if key in keys:
+            continue
+        others = [str(k) for k, ks in table.items() if key in ks and k is not None]
+        if kind is None:
+            message = (
+                f"[stabilizer] key '{key}' needs a kind: without 'kind' the stabilizer is the "
+                "designed one (the sampled sliding mode, its a, b, nu designed from the control "
+                f"period), which takes only {', '.join(own)}; give kind = "
+                f"{' or '.join(repr(k) for k in others)} to set '{key}'"
+            )
+        else:
+            message = (
+                f"{label} key '{key}' does not apply to kind '{kind}', which takes: "
+                f"{', '.join(keys)}; '{key}' is a key of kind {', '.join(others)}"
+            )
+        raise _fail(where, message, key, _short(given[key]))
+    return keys
+
+
+@lru_cache(maxsize=256)
+def _geometry_problem(geometry_json: str) -> tuple[str, str, str, Any] | None:
+    """What the surface's or the path's builder refuses (parallel or normal directions, a
+    start that no growth surface holds), as (message, section, key, value), or ``None``;
+    cached per geometry, since a campaign's conditions rarely change it."""
+    values = json.loads(geometry_json)
+    try:
+        surface = build_surface(values["surface"])
+    except FinemotionError as e:
+        name = getattr(e, "name", None) or "surface"
+        return str(e), "surface", name, _short(getattr(e, "value", None))
+    try:
+        build_path(values, surface)
+    except FinemotionError as e:
+        name = getattr(e, "name", None) or "path"
+        return str(e), "path", name, _short(getattr(e, "value", None))
+    return None
+
+
+def _whole(ratio: float) -> bool:
+    """``ratio`` is a whole number >= 1, to a relative 1e-9."""
+    return round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-9 * max(1.0, ratio)
 
 
 def _cross_check(v: dict[str, dict[str, Any]], source: str) -> None:
@@ -494,7 +885,7 @@ def _cross_check(v: dict[str, dict[str, Any]], source: str) -> None:
             source,
             "[robot] 'package_dirs' goes with 'urdf' (example robots know their own)",
             "package_dirs",
-            robot["package_dirs"],
+            _short(robot["package_dirs"]),
         )
     for key in ("locked_joints", "reference_posture"):
         if robot[key] is not None and robot["paper_arm"]:
@@ -502,24 +893,17 @@ def _cross_check(v: dict[str, dict[str, Any]], source: str) -> None:
                 source,
                 f"[robot] '{key}' goes with 'example' or 'urdf', not with 'paper_arm = true'",
                 key,
-                robot[key],
+                _short(robot[key]),
             )
-    kind = v["surface"]["kind"]
-    for key in _SURFACE_NEEDS[kind]:
-        if v["surface"][key] is None:
-            raise _fail(source, f"[surface] kind '{kind}' needs key '{key}'", key)
-    path_kind = v["path"]["kind"]
-    if path_kind not in PATH_KINDS[kind]:
+    path = v["path"]
+    if path["kind"] == "arc" and len(path["directions"]) != 2:
         raise _fail(
             source,
-            f"[path] kind for a {kind} must be one of {', '.join(PATH_KINDS[kind])}, "
-            f"got {path_kind!r}",
-            "kind",
-            path_kind,
+            f"[path] kind 'arc' takes 2 directions (its start and end), got "
+            f"{len(path['directions'])}; kind 'arcs' joins more",
+            "directions",
+            _short(path["directions"]),
         )
-    for key in _PATH_NEEDS[path_kind]:
-        if v["path"][key] is None:
-            raise _fail(source, f"[path] kind '{path_kind}' needs key '{key}'", key)
     truth = v["truth"]
     if any(x != 0.0 for x in truth["push"]) and not truth["push_end"] > truth["push_start"]:
         raise _fail(
@@ -532,37 +916,78 @@ def _cross_check(v: dict[str, dict[str, Any]], source: str) -> None:
     top = v[""]
     if top["control_period"] == "continuous":
         top["control_period"] = None
-    steps = top["duration"] / top["dt"]
+    dt, duration, period = top["dt"], top["duration"], top["control_period"]
+    steps = duration / dt
     if not steps <= MAX_STEPS:
         raise _fail(
             source,
             f"duration / dt = {steps:.3g} steps exceeds the bound of {MAX_STEPS:,}: lengthen "
-            f"dt ({top['dt']:g} s) or shorten the duration ({top['duration']:g} s)",
+            f"dt ({dt:g} s) or shorten the duration ({duration:g} s)",
             "dt",
-            top["dt"],
+            dt,
         )
-    for key, value in (("duration", top["duration"]), ("control_period", top["control_period"])):
-        if value is None:
-            continue
-        ratio = value / top["dt"]
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-            raise _fail(
-                source,
-                f"{key} ({value}) must be a whole multiple of dt ({top['dt']})",
-                key,
-                value,
-            )
-    period = top["control_period"]
-    if (
-        period is not None
-        and abs(top["duration"] / period - round(top["duration"] / period)) > 1e-9
-    ):
+    if not _whole(duration / dt):
         raise _fail(
             source,
-            f"duration ({top['duration']}) must be a whole number of control periods ({period})",
+            f"duration ({duration:g} s) must be a whole multiple of dt ({dt:g} s), at least one",
             "duration",
-            top["duration"],
+            duration,
         )
+    if period is not None:
+        if not _whole(period / dt):
+            raise _fail(
+                source,
+                f"control_period ({period:g} s) must be a whole multiple of dt ({dt:g} s), at "
+                "least one, to a relative 1e-9",
+                "control_period",
+                period,
+            )
+        if not _whole(duration / period):
+            raise _fail(
+                source,
+                f"duration ({duration:g} s) must be a whole number of control periods "
+                f"({period:g} s), at least one: the control period cannot exceed the duration",
+                "control_period",
+                period,
+            )
+    if not top["settle_time"] < duration:
+        raise _fail(
+            source,
+            f"settle_time ({top['settle_time']:g} s) must be shorter than the duration "
+            f"({duration:g} s): the verdict judges the band and the path from the settle time "
+            "on, so the run must last past it",
+            "settle_time",
+            top["settle_time"],
+        )
+    hardware = v["hardware"]
+    defaults = _SECTIONS["hardware"]
+    acting = [k for k, value in hardware.items() if k != "seed" and value != defaults[k][2]]
+    if period is None and acting:
+        raise _fail(
+            source,
+            f"[hardware] '{acting[0]}' needs sampled control: the hardware model (sensing, "
+            "actuation, friction) acts at the control instants; give control_period",
+            acting[0],
+            _short(hardware[acting[0]]),
+        )
+    stabilizer_period = v["stabilizer"].get("period", 0.0)
+    if stabilizer_period > duration:
+        raise _fail(
+            source,
+            f"[stabilizer] period ({stabilizer_period:g} s) cannot exceed the duration "
+            f"({duration:g} s)",
+            "period",
+            stabilizer_period,
+        )
+
+
+def _rekinded(table: dict[str, Any], kind: Any, section: str) -> dict[str, Any]:
+    """A base's ``[section]`` for a change to another ``kind``: only its keys common to
+    every kind (the clearance, the speed) carry over; the old kind's own keys cannot apply.
+    The same kind: the table as it is."""
+    if table.get("kind") == kind:
+        return table
+    return {k: v for k, v in table.items() if k in _EVERY_KIND[section] and k != "kind"}
 
 
 def apply_changes(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
@@ -570,8 +995,24 @@ def apply_changes(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[s
 
     ``"section.key"`` sets a key of a section, ``"key"`` a top-level key; the derived
     [`PUSH_KEYS`][finemotion.studies.PUSH_KEYS] set ``truth.push`` and ``truth.push_end``.
+    A change of ``surface.kind``, ``path.kind`` or ``stabilizer.kind`` to another kind keeps,
+    of the base's section, only the keys common to every kind (``clearance``, ``speed``).
     """
-    scenario = copy.deepcopy(dict(base))
+    _check_structure(changes, "changes")
+    return _applied(base, changes, copy=True)
+
+
+def _applied(base: Mapping[str, Any], changes: Mapping[str, Any], *, copy: bool) -> dict[str, Any]:
+    """`apply_changes`; without ``copy``, the result shares its lists and the tables it does
+    not change with ``base`` (for checks that only read it)."""
+    if copy:
+        scenario = _copy(dict(base))
+    else:
+        scenario = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
+    for section in _KIND_SECTIONS:
+        kind = changes.get(f"{section}.kind")
+        if kind is not None and isinstance(scenario.get(section), dict):
+            scenario[section] = _rekinded(scenario[section], kind, section)
     for key, value in changes.items():
         if key not in PUSH_KEYS:
             section, _, name = key.rpartition(".")
@@ -581,31 +1022,45 @@ def apply_changes(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[s
                     raise ConfigError(
                         f"'{key}' sets a key of [{section}], but '{section}' is not a section",
                         name=key,
-                        value=value,
+                        value=_short(value),
                     )
-                table[name] = copy.deepcopy(value)
+                table[name] = _copy(value) if copy else value
             else:
-                scenario[name] = copy.deepcopy(value)
+                scenario[name] = _copy(value) if copy else value
+    orphans = [k for k in PUSH_KEYS[1:] if k in changes and "push.magnitude" not in changes]
+    if orphans:
+        raise ConfigError(
+            f"'{orphans[0]}' goes with 'push.magnitude' (together they set truth.push and "
+            "truth.push_end); give push.magnitude, or set truth.push directly",
+            name=orphans[0],
+            value=_short(changes[orphans[0]]),
+        )
     if "push.magnitude" in changes:
         truth = scenario.setdefault("truth", {})
-        magnitude = changes["push.magnitude"]
-        direction = np.asarray(changes.get("push.direction", [1.0, 0.0, 0.0]), dtype=float)
-        norm = float(np.linalg.norm(direction)) if direction.shape == (3,) else 0.0
-        if not (_number(magnitude) and math.isfinite(norm) and norm > 0.0):
+        if not isinstance(truth, dict):
             raise ConfigError(
-                f"push.magnitude must be a number and push.direction a non-zero [x, y, z], got "
-                f"{magnitude!r} and {changes.get('push.direction')!r}",
+                "'push.magnitude' sets keys of [truth], but 'truth' is not a section",
                 name="push.magnitude",
-                value=magnitude,
+                value=_short(truth),
             )
-        truth["push"] = (float(magnitude) * direction / norm).tolist()
+        for key in PUSH_KEYS:
+            test, allowed = _CHECKS[_DERIVED_CHECKS[key]]
+            if key in changes and not test(changes[key]):
+                raise ConfigError(
+                    f"{key} must be {allowed}, got {_short(changes[key])}",
+                    name=key,
+                    value=_short(changes[key]),
+                )
+        magnitude = float(changes["push.magnitude"])
+        direction = np.array(changes.get("push.direction", [1.0, 0.0, 0.0]), dtype=float)
+        truth["push"] = (magnitude * direction / np.linalg.norm(direction)).tolist()
         start = truth.get("push_start", 1.0)
         duration = changes.get("push.duration", 0.5)
-        if not (_number(start) and _number(duration) and duration > 0):
+        if not _CHECKS["time"][0](start):
             raise ConfigError(
-                f"push.duration must be a number > 0 [s], got {duration!r}",
-                name="push.duration",
-                value=duration,
+                f"[truth] push_start must be {_CHECKS['time'][1]}, got {_short(start)}",
+                name="push_start",
+                value=_short(start),
             )
         truth["push_end"] = float(start) + float(duration)
     return scenario
@@ -614,7 +1069,9 @@ def apply_changes(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[s
 def _dotted(where: str, table: Any, section: str, *, leaf: Callable[[Any], bool]) -> dict:
     """A ``[set]``-like table as dotted key -> value (TOML's nested tables flattened)."""
     if not isinstance(table, dict):
-        raise _fail(where, f"[{section}] must be a table of dotted keys, got {table!r}", section)
+        raise _fail(
+            where, f"[{section}] must be a table of dotted keys, got {_short(table)}", section
+        )
     out: dict[str, Any] = {}
 
     def walk(prefix: str, t: dict[str, Any]) -> None:
@@ -651,7 +1108,7 @@ class Distribution:
             value = [float(x) for x in draw(a, b, count)]
             return value[0] if size is None else value
         if self.kind == "choice":
-            return copy.deepcopy(self.params[int(rng.integers(len(self.params)))])
+            return _copy(self.params[int(rng.integers(len(self.params)))])
         if self.params == "sphere":
             u = rng.standard_normal(3)
             return (u / np.linalg.norm(u)).tolist()
@@ -679,7 +1136,8 @@ def _parse_distribution(where: str, key: str, spec: Any) -> Distribution:
     if not isinstance(spec, dict):
         raise _fail(
             where,
-            f"[vary] '{key}' must be a table such as {{ uniform = [0.7, 1.3] }}, got {spec!r}",
+            f"[vary] '{key}' must be a table such as {{ uniform = [0.7, 1.3] }}, got "
+            f"{_short(spec)}",
             key,
             spec,
         )
@@ -702,11 +1160,15 @@ def _parse_distribution(where: str, key: str, spec: Any) -> Distribution:
         )
     numbers = isinstance(params, list) and all(_number(x) for x in params)
     if kind == "uniform" and not (numbers and len(params) == 2 and params[0] <= params[1]):
-        raise _fail(where, f"[vary] '{key}' uniform needs [low, high], got {params!r}", key)
+        raise _fail(where, f"[vary] '{key}' uniform needs [low, high], got {_short(params)}", key)
     if kind == "normal" and not (numbers and len(params) == 2 and params[1] >= 0):
-        raise _fail(where, f"[vary] '{key}' normal needs [mean, std >= 0], got {params!r}", key)
+        raise _fail(
+            where, f"[vary] '{key}' normal needs [mean, std >= 0], got {_short(params)}", key
+        )
     if kind == "choice" and not (isinstance(params, list) and params):
-        raise _fail(where, f"[vary] '{key}' choice needs a non-empty list, got {params!r}", key)
+        raise _fail(
+            where, f"[vary] '{key}' choice needs a non-empty list, got {_short(params)}", key
+        )
     if kind == "direction":
         planar = (
             isinstance(params, list) and len(params) == 2 and all(_vector(3)(v) for v in params)
@@ -715,7 +1177,7 @@ def _parse_distribution(where: str, key: str, spec: Any) -> Distribution:
             raise _fail(
                 where,
                 f"[vary] '{key}' direction needs \"sphere\" or two orthonormal vectors "
-                f"[[ux, uy, uz], [vx, vy, vz]] spanning a plane, got {params!r}",
+                f"[[ux, uy, uz], [vx, vy, vz]] spanning a plane, got {_short(params)}",
                 key,
             )
         if planar:
@@ -724,7 +1186,39 @@ def _parse_distribution(where: str, key: str, spec: Any) -> Distribution:
                 raise _fail(where, f"[vary] '{key}' direction vectors must be orthonormal", key)
     if kind in ("choice", "direction") and size is not None:
         raise _fail(where, f"[vary] '{key}' {kind} takes no 'size'", key, size)
-    return Distribution(key, kind, copy.deepcopy(params), size)
+    return Distribution(key, kind, _copy(params), size)
+
+
+def _support_problem(d: Distribution, links: int) -> str | None:
+    """A value ``d`` can draw that its key refuses, in words, or ``None`` (an unknown key
+    is left to the scenario's check)."""
+    check = _DERIVED_CHECKS.get(d.key)
+    section, _, leaf = d.key.rpartition(".")
+    if check is None:
+        entry = _SECTIONS.get(section, {}).get(leaf)
+        if entry is None:
+            return None
+        check = entry[0]
+    test, allowed = _CHECKS[check]
+    size = links if d.size == "links" else d.size
+    if d.kind in ("uniform", "normal"):
+        low, high = (float(x) for x in d.params)
+        if d.kind == "normal":
+            low, high = low - NORMAL_SPAN * high, low + NORMAL_SPAN * high
+        candidates: list[Any] = [x if size is None else [x] * int(size) for x in (low, high)]
+    elif d.kind == "choice":
+        candidates = list(d.params)
+    else:
+        candidates = [[1.0, 0.0, 0.0] if d.params == "sphere" else list(d.params[0])]
+    for value in candidates:
+        if not test(value):
+            where = "the top level" if not section else f"[{section}]"
+            span = " (a normal is checked over mean +- 6 std)" if d.kind == "normal" else ""
+            return (
+                f"[vary] '{d.key}' = {_short(d.spec())} can draw {_short(value)}{span}, which "
+                f"{where} key '{leaf}' refuses: it must be {allowed}"
+            )
+    return None
 
 
 # ---------------------------------------------------------------------- the study
@@ -834,6 +1328,11 @@ class Study:
         """The band's half-width the verdict uses [m]."""
         return self.scenario.band
 
+    @property
+    def tracking_bound(self) -> float | None:
+        """The tracking bound the verdict uses [m] (``None``: the default)."""
+        return self.scenario.tracking_bound
+
     def with_samples(self, samples: int) -> Study:
         """The same campaign with another number of conditions (the first ones are equal).
 
@@ -844,7 +1343,7 @@ class Study:
         """
         if not (_integer(samples) and 1 <= samples <= MAX_SAMPLES):
             raise ConfigError(
-                f"samples must be an integer from 1 to {MAX_SAMPLES}, got {samples!r}",
+                f"samples must be an integer from 1 to {MAX_SAMPLES}, got {_short(samples)}",
                 name="samples",
                 value=samples,
             )
@@ -857,7 +1356,10 @@ class Study:
         if self.tasks:  # the first ``samples`` conditions of each task
             tasks = tuple(replace(t, samples=min(samples, t.samples)) for t in self.tasks)
             return replace(self, tasks=tasks, samples=sum(t.samples for t in tasks))
-        return replace(self, samples=samples)
+        study = replace(self, samples=samples)
+        if samples > self.samples:  # conditions not checked at load
+            study.check()
+        return study
 
     def _task_of(self, index: int) -> tuple[Task | None, int]:
         """The task of the ``index``-th condition run, and its condition number."""
@@ -963,7 +1465,14 @@ class Study:
         return parse_scenario(run.scenario, source=run.source, where=where)
 
     def check(self) -> None:
-        """Validate every controller under condition 0 and every variant (done at load).
+        """Validate every controller under every condition (done at load): each drawn
+        entry's range against its key, then each drawn condition or variant, as a
+        scenario, before any run.
+
+        A ``uniform`` is checked at its bounds, a ``normal`` over mean +- `NORMAL_SPAN`
+        standard deviations, a ``choice`` at each option; then every condition the study
+        draws is parsed with each controller's changes, so that a value drawn out of range
+        is refused here, naming its distribution.
 
         Raises:
             ConfigError: a ``[set]``, ``[vary]`` or ``[variants]`` change, or a
@@ -971,24 +1480,57 @@ class Study:
                 fit the arm ([`check_against_robot`][finemotion.studies.build.check_against_robot]).
             ModelLoadError: the arm cannot be loaded.
         """
-        indices = list(range(len(self.variants))) if self.variants else [0]
-        if self.tasks:
-            indices = [t.offset for t in self.tasks]
-        for index in indices:
+        parts = [(t.vary, t.links, f" [tasks.{t.name}]") for t in self.tasks]
+        for vary, links, label in parts or [(self.vary, self.links, "")]:
+            for d in vary:
+                problem = _support_problem(d, links)
+                if problem is not None:
+                    raise _fail(f"{self.name}{label}", problem, d.key, _short(d.spec()))
+        distinct: dict[str, tuple[str, dict[str, Any]]] = {}
+        for name, spec in self.controllers.items():
+            key = json.dumps(spec["set"], sort_keys=True, default=repr)
+            distinct.setdefault(key, (name, spec["set"]))
+        checked_on_robot: set[str] = set()
+        for index in self.conditions():
             task = self.task(index)
             base = self.scenario if task is None else task.scenario
-            for name, spec in self.controllers.items():
-                changes = {**spec["set"], **self.condition(index)}
-                label = self.condition_name(index) or f"condition {index}"
-                if task is not None:
-                    label = f"task {task.name}, {label}"
+            drawn = self.condition(index)
+            label = self.condition_name(index) or f"condition {index}"
+            if task is not None:
+                label = f"task {task.name}, {label}"
+            for name, changes in distinct.values():
                 where = f"{self.name} ({label}, {name})"
+                merged = {**changes, **drawn}
                 try:
-                    raw = apply_changes(base.raw, changes)
+                    raw = _applied(base.raw, merged, copy=False)
                 except ConfigError as e:
                     raise ConfigError(f"{where}: {e}", name=e.name, value=e.value) from e
-                scenario = parse_scenario(raw, source=base.source, where=where)
-                check_against_robot(scenario, where)
+                try:
+                    values = _validated(raw, where, base=base, changes=merged)
+                except ConfigError as e:
+                    raise ConfigError(
+                        f"{e}{self._drawn_note(e, drawn, task)}", name=e.name, value=e.value
+                    ) from e
+                scenario = Scenario(values=values, raw=raw, source=base.source)
+                robot_key = robot_check_key(scenario)
+                if robot_key not in checked_on_robot:
+                    try:
+                        check_against_robot(scenario, where)
+                    except ConfigError as e:
+                        note = self._drawn_note(e, drawn, task)
+                        raise ConfigError(f"{e}{note}", name=e.name, value=e.value) from e
+                    checked_on_robot.add(robot_key)
+
+    def _drawn_note(self, error: ConfigError, drawn: dict[str, Any], task: Task | None) -> str:
+        """Which ``[vary]`` entry drew the value an error names, in words (or "")."""
+        vary = self.vary if task is None else task.vary
+        for d in vary:
+            if error.name in (d.key, d.key.rpartition(".")[2]) and d.key in drawn:
+                return (
+                    f" (drawn: {d.key} = {_short(drawn[d.key])} from [vary] "
+                    f"{_short(d.spec())}; give a range the key allows)"
+                )
+        return ""
 
     def definition(self) -> dict[str, Any]:
         """Everything that decides the study's rows, as plain values (the journal's
@@ -1004,6 +1546,7 @@ class Study:
             "seed": self.seed,
             "settle_time": self.settle_time,
             "band": self.band,
+            "tracking_bound": self.tracking_bound,
             "files": _file_digests(self.scenario),
             **(
                 {
@@ -1052,7 +1595,7 @@ def check_name(name: Any, where: str) -> str:
         raise _fail(
             where,
             f"'name' must be a plain folder name (letters, digits, '_', '.', '-'; no '/', "
-            f"'\\\\', '..' or NUL), got {name!r}",
+            f"'\\\\', '..' or NUL), got {_short(name)}",
             "name",
             name,
         )
@@ -1073,7 +1616,8 @@ def parse_study(data: Mapping[str, Any], *, source: str | os.PathLike[str] | Non
     """
     where = str(source or "study")
     if not isinstance(data, Mapping):
-        raise _fail(where, f"a study is a table of keys, got {data!r}", "study")
+        raise _fail(where, f"a study is a table of keys, got {_short(data)}", "study")
+    _check_structure(data, where)
     if "tasks" in data:
         return _parse_tasks(data, source, where)
     study_source = None if source is None else Path(source)
@@ -1091,19 +1635,21 @@ def parse_study(data: Mapping[str, Any], *, source: str | os.PathLike[str] | Non
                 "scenario",
                 data["scenario"],
             )
-        merged = copy.deepcopy(base)
+        merged = _copy(base)
         for key, value in own.items():
             if (
                 isinstance(value, dict)
                 and isinstance(merged.get(key), dict)
                 and key != "controllers"
             ):
-                merged[key].update(copy.deepcopy(value))
+                if key in _KIND_SECTIONS and "kind" in value:  # another kind: start afresh
+                    merged[key] = _rekinded(merged[key], value["kind"], key)
+                merged[key].update(_copy(value))
             else:
-                merged[key] = copy.deepcopy(value)
+                merged[key] = _copy(value)
         scenario_source = base_path.resolve()
     else:
-        merged = copy.deepcopy(dict(own))
+        merged = _copy(dict(own))
     changes = _dotted(where, data.get("set", {}), "set", leaf=lambda v: False)
     try:
         raw = apply_changes(merged, changes)
@@ -1134,14 +1680,14 @@ def parse_study(data: Mapping[str, Any], *, source: str | os.PathLike[str] | Non
     if not (_integer(samples) and 1 <= samples <= MAX_SAMPLES):
         raise _fail(
             where,
-            f"'samples' must be an integer from 1 to {MAX_SAMPLES}, got {samples!r}",
+            f"'samples' must be an integer from 1 to {MAX_SAMPLES}, got {_short(samples)}",
             "samples",
         )
     if vary and "samples" not in data:
         raise _fail(where, "a study with [vary] needs 'samples'", "samples")
     seed = data.get("seed", 0)
     if not (_integer(seed) and seed >= 0):
-        raise _fail(where, f"'seed' must be an integer >= 0, got {seed!r}", "seed")
+        raise _fail(where, f"'seed' must be an integer >= 0, got {_short(seed)}", "seed")
     study = Study(
         name=name,
         description=str(scenario.values[""]["description"]),
@@ -1159,7 +1705,17 @@ def parse_study(data: Mapping[str, Any], *, source: str | os.PathLike[str] | Non
 
 
 _TASK_KEYS = ("scenario", "samples", "set", "vary")
-_TASKS_TOP = ("name", "description", "seed", "settle_time", "band", "controllers", "vary", "tasks")
+_TASKS_TOP = (
+    "name",
+    "description",
+    "seed",
+    "settle_time",
+    "band",
+    "tracking_bound",
+    "controllers",
+    "vary",
+    "tasks",
+)
 
 
 def _parse_tasks(data: Mapping[str, Any], source: Any, where: str) -> Study:
@@ -1198,8 +1754,10 @@ def _parse_tasks(data: Mapping[str, Any], source: Any, where: str) -> Study:
             (f"tasks.{task_name}.set", table.get("set", {})),
         ):
             if not isinstance(value, dict):
-                raise _fail(where, f"[{section}] must be a table, got {value!r}", section, value)
-        vary = {**copy.deepcopy(shared_vary), **copy.deepcopy(table.get("vary", {}))}
+                raise _fail(
+                    where, f"[{section}] must be a table, got {_short(value)}", section, value
+                )
+        vary = {**_copy(shared_vary), **_copy(table.get("vary", {}))}
         part = {**own, **{k: table[k] for k in ("scenario", "samples", "set") if k in table}}
         part["vary"] = vary
         if not vary:
@@ -1274,7 +1832,9 @@ def list_studies(kind: str | None = None) -> dict[str, Path]:
     """
     if kind not in (None, "scenario", "campaign"):
         raise ConfigError(
-            f"kind must be 'scenario', 'campaign' or None, got {kind!r}", name="kind", value=kind
+            f"kind must be 'scenario', 'campaign' or None, got {_short(kind)}",
+            name="kind",
+            value=kind,
         )
     found: dict[str, Path] = {}
     if kind in (None, "scenario"):
@@ -1294,7 +1854,7 @@ def _find_file(name: Any, base: Path | None, where: str) -> Path:
             return path
     raise _fail(
         where,
-        f"scenario {name!r} is neither a shipped scenario ({', '.join(shipped)}) nor a file",
+        f"scenario {_short(name)} is neither a shipped scenario ({', '.join(shipped)}) nor a file",
         "scenario",
         name,
     )
@@ -1302,6 +1862,13 @@ def _find_file(name: Any, base: Path | None, where: str) -> Path:
 
 def _read_toml(path: Path) -> dict[str, Any]:
     try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ConfigError(
+                f"{path}: {size:,} bytes; a study file is at most {MAX_FILE_BYTES:,}",
+                name="path",
+                value=str(path),
+            )
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
         raise ConfigError(
@@ -1313,9 +1880,17 @@ def _read_toml(path: Path) -> dict[str, Any]:
     except OSError as e:
         raise ConfigError(f"{path}: cannot be read: {e}", name="path", value=str(path)) from e
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML: {e}", name="path", value=str(path)) from e
+    except RecursionError as e:  # tomllib recurses into nested arrays and inline tables
+        raise ConfigError(
+            f"{path}: arrays or inline tables nested too deep to read (at most {MAX_DEPTH})",
+            name="path",
+            value=str(path),
+        ) from e
+    _check_structure(data, str(path))
+    return data
 
 
 def load_study(path: str | os.PathLike[str]) -> Study:
@@ -1339,7 +1914,8 @@ def load_study(path: str | os.PathLike[str]) -> Study:
         candidate = Path(text) if "\0" not in str(text) else None
         if candidate is None or not candidate.is_file():
             raise ConfigError(
-                f"study {str(text)!r} is neither a file nor a shipped study; the shipped ones "
+                f"study {_short(str(text))} is neither a file nor a shipped study; the shipped "
+                "ones "
                 f"are: {', '.join(shipped)}",
                 name="path",
                 value=str(text),
