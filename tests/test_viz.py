@@ -32,6 +32,19 @@ from finemotion._loading import example_urdf
 MIRROR = fm.PlaneSurface([1.2, 0.0, 0.0], [-1.0, 0.0, 0.0])
 
 
+def _ours(pid: int) -> bool:
+    """Whether a process is this test process's descendant, or an orphan (its parent gone,
+    so a leftover): with the suite on several processes (pytest -n), another worker's
+    browser is neither."""
+    try:
+        process = psutil.Process(pid)
+        if process.ppid() == 1:
+            return True
+        return any(parent.pid == os.getpid() for parent in process.parents())
+    except psutil.Error:
+        return False
+
+
 def chromium_processes() -> set[int]:
     found = set()
     for entry in Path("/proc").iterdir():
@@ -40,7 +53,7 @@ def chromium_processes() -> set[int]:
                 command = (entry / "cmdline").read_bytes().replace(b"\0", b" ")
             except OSError:
                 continue
-            if b"chrom" in command and b"--headless" in command:
+            if b"chrom" in command and b"--headless" in command and _ours(int(entry.name)):
                 found.add(int(entry.name))
     return found
 
@@ -92,15 +105,15 @@ def short_runs(arm: fm.Robot, amplitudes=(0.2,), duration=0.2) -> dict[str, fm.S
 
 
 def listening_sockets() -> set[str]:
-    sockets = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        if not os.path.exists(table):
-            continue
-        for line in Path(table).read_text().splitlines()[1:]:
-            fields = line.split()
-            if fields[3] == "0A":  # LISTEN
-                sockets.add(f"{table}:{fields[1]}")
-    return sockets
+    """The listening TCP sockets of this process, its descendants and orphans (see
+    `_ours`), as ``address:port (pid)``."""
+    return {
+        f"{c.laddr.ip}:{c.laddr.port} ({c.pid})"
+        for c in psutil.net_connections(kind="tcp")
+        if c.status == psutil.CONN_LISTEN
+        and c.pid is not None
+        and (c.pid == os.getpid() or _ours(c.pid))
+    }
 
 
 @pytest.fixture(scope="module")
