@@ -25,7 +25,6 @@ import json
 import math
 import os
 import re
-import reprlib
 import sys
 from collections.abc import Callable, Iterator, Mapping
 from collections.abc import Set as AbstractSet
@@ -37,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from finemotion._validation import short as _short
 from finemotion.errors import ConfigError, FinemotionError
 from finemotion.hardware import PRESETS, VELOCITY_ESTIMATES
 from finemotion.simulation import MAX_STEPS
@@ -186,15 +186,6 @@ NORMAL_SPAN = 6.0
 """A ``normal = [mean, std]`` draw is checked against its key over ``mean +- 6 std``."""
 
 _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\Z")
-_REPR = reprlib.Repr()
-_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = 6
-_REPR.maxstring = _REPR.maxother = 60
-_REPR.maxlevel = 3
-
-
-def _short(value: Any) -> str:
-    """A bounded repr of a value for messages."""
-    return _REPR.repr(value)
 
 
 def _g(x: float) -> str:
