@@ -10,6 +10,7 @@ network.
 
 from importlib.metadata import PackageNotFoundError, version
 
+from finemotion import stabilizers as _stabilizers
 from finemotion import studies
 from finemotion._compiled import BACKENDS, step_backend
 from finemotion.constraint import DEFAULT_MAX_CONDITION, Constraint, ConstraintState
@@ -42,6 +43,7 @@ from finemotion.errors import (
     FolderLockedError,
     FrameNotFoundError,
     IKError,
+    ImmutableError,
     IndefiniteModelError,
     InvalidArrayError,
     JournalMismatchError,
@@ -67,19 +69,20 @@ from finemotion.errors import (
 from finemotion.hardware import Hardware, VelocityObserver
 from finemotion.identification import ExcitationData, Identification, identify, record_excitation
 from finemotion.kinematics import ToolKinematics, solve_newton
-from finemotion.plants import ConstrainedPlant, FreePlant, MujocoPlant, Plant, PlantStep, Push
+from finemotion.plants import (
+    ConstrainedPlant,
+    FreePlant,
+    MujocoPlant,
+    Plant,
+    PlantAcceleration,
+    PlantStep,
+    Push,
+)
 from finemotion.results import STATUSES, TRACKING_FRACTION, Outcome, SimulationResult
 from finemotion.robot import Payload, Robot, paper_arm, urdf_file
 from finemotion.robot_source import RobotSource
 from finemotion.simulation import INTEGRATORS, MAX_STEPS, simulate
-from finemotion.stabilizers import (
-    BaumgarteStabilizer,
-    NoStabilizer,
-    PIDStabilizer,
-    SampledSlidingModeStabilizer,
-    SlidingModeStabilizer,
-    Stabilizer,
-)
+from finemotion.stabilizers import *  # noqa: F403 (every stabilizer, by the package's __all__)
 from finemotion.surfaces import (
     CylinderSurface,
     ImplicitSurface,
@@ -128,7 +131,6 @@ __all__ = [
     "TRACKING_FRACTION",
     "AmbiguousFrameError",
     "BaseParameters",
-    "BaumgarteStabilizer",
     "CartesianPath",
     "Command",
     "ComputedTorqueController",
@@ -154,6 +156,7 @@ __all__ = [
     "Hardware",
     "IKError",
     "Identification",
+    "ImmutableError",
     "ImplicitSurface",
     "IndefiniteModelError",
     "IntersectionSurface",
@@ -168,15 +171,14 @@ __all__ = [
     "MissingMeshWarning",
     "ModelLoadError",
     "MujocoPlant",
-    "NoStabilizer",
     "NonPhysicalModelError",
     "NumericalDerivativeWarning",
     "Outcome",
-    "PIDStabilizer",
     "PathSample",
     "Payload",
     "PlaneSurface",
     "Plant",
+    "PlantAcceleration",
     "PlantStep",
     "ProjectionError",
     "Push",
@@ -187,17 +189,14 @@ __all__ = [
     "Robot",
     "RobotSource",
     "SampledJointTrajectory",
-    "SampledSlidingModeStabilizer",
     "SequencePath",
     "SimulationDivergedError",
     "SimulationResult",
     "SingularConstraintError",
     "SinusoidalJointTrajectory",
-    "SlidingModeStabilizer",
     "SlotineLiConfig",
     "SlotineLiController",
     "SphereSurface",
-    "Stabilizer",
     "Surface",
     "SurfaceSingularityError",
     "TimeLaw",
@@ -234,3 +233,4 @@ __all__ = [
     "studies",
     "urdf_file",
 ]
+__all__ += _stabilizers.__all__

@@ -2,7 +2,7 @@
 
 The extension ``finemotion._step`` (``src/step.cpp``, built at install by scikit-build-core
 with nanobind against the Pinocchio library of the ``pin`` wheel) runs the loops of
-``simulation._Loop.run_sampled`` and ``run_continuous`` operation by operation, for
+``finemotion.loop.run_sampled`` and ``simulation``'s continuous RK4 loop operation by operation, for
 
 - the controllers [`FineMotionController`][finemotion.FineMotionController],
   [`SlotineLiController`][finemotion.SlotineLiController] and
@@ -13,29 +13,30 @@ with nanobind against the Pinocchio library of the ``pin`` wheel) runs the loops
 - RK4, sampled or continuous, without [`Hardware`][finemotion.Hardware] (a progress bar
   fills when the compiled loop returns).
 
-Everything else runs on the Python path, which is the reference: the tests hold the two
-equal. The extension is optional: without it (no C++ compiler at install, or a ``pin``
+Each class declares its compiled form next to its mathematics (``compiled()``: a typed struct
+of the extension, or ``None``), and this module only asks for them: a class without one, or
+a subclass that changed the law but not its compiled form, runs on the Python path, which is
+the reference; the tests hold the two equal. The extension checks every size and value it
+receives against the run's models, so that no state on the Python side can make it index out
+of bounds. The extension is optional: without it (no C++ compiler at install, or a ``pin``
 other than the one it was built against) every run takes the Python path, and
 [`step_backend`][finemotion.step_backend] says why in one line.
 """
 
 from __future__ import annotations
 
-import importlib
 import logging
-import math
 import multiprocessing
 from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
 
+from finemotion._extension import STEP as _STEP
+from finemotion._extension import WHY as _WHY
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
-from finemotion.controllers.computed_torque import ComputedTorqueController
 from finemotion.controllers.controller import Controller
-from finemotion.controllers.fine_motion import FineMotionController
-from finemotion.controllers.slotine_li import SlotineLiController
 from finemotion.dynamics import indefinite_model_error
 from finemotion.errors import (
     ConfigError,
@@ -43,55 +44,14 @@ from finemotion.errors import (
     SimulationDivergedError,
     SurfaceSingularityError,
 )
-from finemotion.plants.free import FreePlant, Push
 from finemotion.plants.plant import Plant
-from finemotion.stabilizers import (
-    BaumgarteStabilizer,
-    NoStabilizer,
-    PIDStabilizer,
-    SampledSlidingModeStabilizer,
-    SlidingModeStabilizer,
-)
-from finemotion.surfaces import (
-    CylinderSurface,
-    IntersectionSurface,
-    PlaneSurface,
-    SphereSurface,
-    Surface,
-    WaveSurface,
-)
+from finemotion.surfaces import IntersectionSurface, Surface
 
 __all__ = ["BACKENDS", "CompiledRun", "choose_backend", "compiled_run", "step_backend"]
 
 BACKENDS = ("auto", "python", "compiled")
 """What [`simulate`][finemotion.simulate]'s ``backend`` accepts: the compiled step where it
 applies (``"auto"``), the Python reference always, or the compiled step or an error."""
-
-
-def _load() -> tuple[Any, str]:
-    """The extension module and ``""``, or ``None`` and why it cannot be used."""
-    import pinocchio as pin  # loads the Pinocchio and Boost libraries the extension links
-
-    try:
-        _step = importlib.import_module("finemotion._step")
-    except ModuleNotFoundError as error:
-        if error.name != "finemotion._step":
-            raise
-        return (
-            None,
-            "the compiled step is not built (finemotion was installed without a C++ compiler)",
-        )
-    except ImportError as error:
-        return None, f"the compiled step does not load ({error})"
-    if pin.__version__ != _step.PINOCCHIO_VERSION:
-        return None, (
-            f"the compiled step was built against Pinocchio {_step.PINOCCHIO_VERSION}, "
-            f"this is {pin.__version__}: reinstall finemotion"
-        )
-    return _step, ""
-
-
-_STEP, _WHY = _load()
 
 
 _noted = False
@@ -125,130 +85,21 @@ def step_backend() -> str:
 
 # ---------------------------------------------------------------------- what it covers
 
-_STABILIZERS = (
-    NoStabilizer,
-    BaumgarteStabilizer,
-    PIDStabilizer,
-    SlidingModeStabilizer,
-    SampledSlidingModeStabilizer,
-)
 
-
-def _surface_spec(surface: Surface) -> list[dict[str, Any]] | None:
-    """The surface's components for the extension, or ``None`` if it has no compiled form."""
-    if type(surface) is PlaneSurface:
-        return [{"kind": "plane", "point": surface.point, "normal": surface.normal}]
-    if type(surface) is SphereSurface:
-        return [{"kind": "sphere", "center": surface.center, "radius": surface.radius}]
-    if type(surface) is CylinderSurface:
-        axis = surface.axis
-        return [
-            {
-                "kind": "cylinder",
-                "point": surface.point,
-                "radius": surface.radius,
-                "projector": np.eye(3) - np.outer(axis, axis),
-            }
-        ]
-    if type(surface) is WaveSurface:
-        return [
-            {
-                "kind": "wave",
-                "amplitude": surface.amplitude,
-                "kx": 2.0 * math.pi / surface.wavelength_x,
-                "ky": 2.0 * math.pi / surface.wavelength_y,
-                "height": surface.height,
-            }
-        ]
-    if type(surface) is IntersectionSurface:
-        parts: list[dict[str, Any]] = []
-        for member in surface.surfaces:
-            spec = _surface_spec(member)
-            if spec is None:
-                return None
-            parts.extend(spec)
-        return parts
-    return None
-
-
-def _controller_spec(controller: Controller) -> tuple[dict[str, Any] | None, str]:
-    """What the extension needs of the law, or ``None`` and why it is not covered."""
-    kind = type(controller)
-    model = controller.model
-    spec: dict[str, Any] = {"p": controller.num_parameters, "nz": controller.init().size}
-    if type(controller) is ComputedTorqueController:
-        gains = controller.config
-        spec |= {
-            "controller": "computed_torque",
-            "m": 0,
-            "Kp": gains.Kp,
-            "Kv": gains.Kv,
-            "damping": np.array(model.model.damping),
-        }
-        return spec, ""
-    if kind not in (FineMotionController, SlotineLiController):
-        return None, f"the controller {kind.__name__} has no compiled step"
-    controller = cast(FineMotionController | SlotineLiController, controller)
-    consistent, robust = controller._consistent, controller._robust
-    spec |= {
-        "Kd": controller.config.Kd,
-        "Gamma": controller.config.Gamma,
-        "theta0": controller._theta0,
-        "consistent": consistent is not None,
-        "consistency_inverse_period": 0.0 if consistent is None else consistent.inverse_period,
-        "robust": robust is not None,
-        "dead_zone": 0.0 if robust is None else robust.dead_zone,
-        "leakage": 0.0 if robust is None else robust.leakage,
-        "leakage_kind": "sigma" if robust is None else robust.leakage_kind,
-    }
-    if isinstance(controller, SlotineLiController):
-        spec |= {"controller": "slotine_li", "m": 0, "Lambda": controller.config.Lambda}
-        return spec, ""
+def _why_not(plant: Plant, controller: Controller) -> str:
+    """Why the run has no compiled form: the part without one, named."""
+    if plant.compiled() is None:
+        return (
+            f"the plant {type(plant).__name__} has no compiled step here (a FreePlant has one, "
+            "alone or with a Push: an external force other than a Push has no compiled form)"
+        )
     constraint = controller.constraint
-    surface = _surface_spec(constraint.surface)
-    if surface is None:
-        return None, f"the surface {type(constraint.surface).__name__} has no compiled form"
-    stabilizer = controller.stabilizer
-    if type(stabilizer) not in _STABILIZERS:
-        return None, f"the stabilizer {type(stabilizer).__name__} has no compiled form"
-    c = controller.config
-    spec |= {
-        "controller": "fine_motion",
-        "m": constraint.dim,
-        "alpha": c.alpha,
-        "lambda_d": c.lambda_d,
-        "q1": [int(i) for i in constraint.q1_indices],
-        "q2": [int(i) for i in constraint.q2_indices],
-        "adapts": controller._adapts,
-        "estimate": controller._estimate,
-        "damping0": controller._damping0,
-        "stabilizer": stabilizer.describe(),
-        "surface": surface,
-        "delta": constraint.delta,
-        "max_condition": constraint.max_condition,
-        "controller_frame": model.tool_kinematics().frame_id,
-    }
-    return spec, ""
-
-
-def _plant_spec(plant: Plant) -> tuple[dict[str, Any] | None, str]:
-    if type(plant) is not FreePlant:
-        return None, f"the plant {type(plant).__name__} has no compiled step"
-    force = plant._force
-    if force is not None and type(force) is not Push:
-        return None, "an external force other than a Push has no compiled form"
-    spec: dict[str, Any] = {
-        "plant_damping": np.array(plant.robot.model.damping),
-        "push": force is not None,
-    }
-    if isinstance(force, Push):
-        spec |= {
-            "push_force": force.force,
-            "push_start": force.start,
-            "push_end": force.end,
-            "plant_frame": plant.robot.tool_kinematics().frame_id,
-        }
-    return spec, ""
+    stabilizer = getattr(controller, "stabilizer", None)
+    if constraint is not None and constraint.surface.compiled() is None:
+        return f"the surface {type(constraint.surface).__name__} has no compiled form"
+    if stabilizer is not None and stabilizer.compiled() is None:
+        return f"the stabilizer {type(stabilizer).__name__} has no compiled form"
+    return f"the controller {type(controller).__name__} has no compiled step"
 
 
 # ---------------------------------------------------------------------- a run
@@ -287,7 +138,7 @@ class CompiledRun:
         substeps: int,
         sampled: bool,
     ) -> tuple[dict[str, FloatArray], FinemotionError | None]:
-        """The loop: the logs as ``simulation._Log.stack`` gives them, and the error that
+        """The loop: the logs as ``finemotion.loop.RunLog.stack`` gives them, and the error that
         ended the run (``None`` when it completed)."""
         trajectory = self.controller.trajectory
         if sampled:
@@ -323,7 +174,7 @@ class CompiledRun:
 
 
 def _flatten(surface: Surface) -> list[Surface]:
-    """The surfaces of one component each, in the order of ``_surface_spec``'s parts."""
+    """The surfaces of one component each, in the order of the parts of ``compiled()``."""
     if isinstance(surface, IntersectionSurface):
         return [s for member in surface.surfaces for s in _flatten(member)]
     return [surface]
@@ -345,15 +196,12 @@ def compiled_run(
         return None, f"the integrator {integrator!r} has no compiled step (only 'rk4')"
     if hardware is not None:
         return None, "a run through Hardware has no compiled step"
-    plant_spec, why = _plant_spec(plant)
-    if plant_spec is None:
-        return None, why
-    spec, why = _controller_spec(controller)
-    if spec is None:
-        return None, why
-    spec |= plant_spec
-    spec["max_velocity"] = float(max_velocity)
-    kernel = _STEP.Run(plant.robot.model, controller.model.model, spec)
+    plant_form, law = plant.compiled(), controller.compiled()
+    if plant_form is None or law is None:
+        return None, _why_not(plant, controller)
+    kernel = _STEP.Run(
+        plant.robot.model, controller.model.model, plant_form, law, float(max_velocity)
+    )
     return CompiledRun(plant, controller, float(max_velocity), kernel), ""
 
 
@@ -396,7 +244,7 @@ def measure(
     there (``theta``, ``G``), or ``None`` when the extension cannot compute them."""
     if _STEP is None:
         return None
-    surface = [] if task is None else _surface_spec(task.surface)
+    surface = [] if task is None else task.surface.compiled()
     if surface is None:
         return None
     robot = plant.robot

@@ -1,10 +1,16 @@
-"""Writing a [`Robot`][finemotion.Robot] back to URDF through yourdfpy (private)."""
+"""Writing an arm back to URDF through yourdfpy (private).
+
+This module knows nothing of [`Robot`][finemotion.Robot]: it works on anything that says
+what the URDF needs (``ArmDescription``), so that the dependency runs one way, from
+``robot`` to here.
+"""
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -13,8 +19,48 @@ import yourdfpy
 from finemotion._loading import resolve_frame
 from finemotion.errors import ConfigError, URDFParseError
 
-if TYPE_CHECKING:
-    from finemotion.robot import Robot
+
+class AttachedBody(Protocol):
+    """A rigid body attached to a frame of the arm (a [`Payload`][finemotion.Payload])."""
+
+    @property
+    def name(self) -> str:
+        """The body's name (its URDF link is called so)."""
+        ...
+
+    @property
+    def frame(self) -> str:
+        """The frame it is attached to."""
+        ...
+
+    @property
+    def inertia(self) -> pin.Inertia:
+        """Its spatial inertia expressed in ``frame``."""
+        ...
+
+
+class ArmDescription(Protocol):
+    """What writing an arm as URDF reads (a [`Robot`][finemotion.Robot] has all of it)."""
+
+    @property
+    def urdf_path(self) -> Path:
+        """The URDF file the arm was loaded from."""
+        ...
+
+    @property
+    def model(self) -> pin.Model:
+        """The arm's model: its inertias (payloads merged in) and damping."""
+        ...
+
+    @property
+    def locked_joints(self) -> Mapping[str, float]:
+        """Joints of the URDF held fixed, by name: position [rad or m]."""
+        ...
+
+    @property
+    def payloads(self) -> Sequence[AttachedBody]:
+        """The bodies merged into the model's inertias."""
+        ...
 
 
 def _transform(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
@@ -48,7 +94,7 @@ def _lock(joint: yourdfpy.Joint, position: float) -> None:
     joint.mimic = None
 
 
-def write_urdf(robot: Robot, path: Path, *, geometry: bool = True) -> Path:
+def write_urdf(robot: ArmDescription, path: Path, *, geometry: bool = True) -> Path:
     """Write ``robot`` to ``path`` as URDF; see [`Robot.to_urdf`][finemotion.Robot.to_urdf].
 
     With ``geometry=False`` the links keep their inertials only (no visual or collision

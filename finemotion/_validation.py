@@ -189,3 +189,34 @@ def whole_multiple(value: float, unit: float) -> int | None:
     if not (ratio >= 1.0 - 1e-9 and abs(ratio - count) <= 1e-9 * max(1.0, ratio)):
         return None
     return count
+
+
+def diagonal_gain(
+    value: ArrayLike, size: int, name: str, *, allow_zero: bool = False
+) -> FloatArray:
+    """A diagonal gain as its diagonal: a scalar for all, or shape (size,); positive entries.
+
+    Raises:
+        ConfigError: a wrong size, a non-finite or non-positive (negative with
+            ``allow_zero``) entry, a bool or a string.
+    """
+    a = np.asarray(real(value, name), dtype=float)
+    if a.ndim == 0:
+        a = np.full(size, float(a))
+    elif a.ndim == 2 and a.shape == (size, size):
+        if np.any(a != np.diag(np.diag(a))):
+            raise ConfigError(f"{name} must be diagonal, got {short(a)}", name=name, value=value)
+        a = np.diag(a).copy()
+    # A copy: the validated gain is frozen below, and the caller's array must stay theirs.
+    gain = vector(a, size, name).copy()
+    bad = gain < 0.0 if allow_zero else gain <= 0.0
+    if np.any(bad):
+        rule = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(
+            f"{name} must have every diagonal entry {rule} (a positive-definite gain), "
+            f"got {short(gain)}",
+            name=name,
+            value=value,
+        )
+    gain.flags.writeable = False
+    return gain

@@ -231,7 +231,13 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from finemotion.studies import load_study, output_folder, run_study, write_run_outputs
+    from finemotion.studies import (
+        check_runs,
+        load_study,
+        output_folder,
+        run_study,
+        write_run_outputs,
+    )
     from finemotion.studies.journal import locked_folder
 
     study = load_study(args.scenario)
@@ -239,6 +245,7 @@ def _run(args: argparse.Namespace) -> int:
         raise FinemotionError(
             f"{args.scenario} draws its conditions ([vary]): run it with `finemotion campaign`"
         )
+    check_runs(study)  # every run on its arm, before anything is written
     outputs = study.scenario.values["outputs"]
     with locked_folder(output_folder(args.out)) as folder:
         result = run_study(
@@ -258,6 +265,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _campaign(args: argparse.Namespace) -> int:
     from finemotion.studies import (
+        check_runs,
         load_study,
         output_folder,
         run_study,
@@ -268,6 +276,7 @@ def _campaign(args: argparse.Namespace) -> int:
     campaign = load_study(args.campaign)
     if args.samples is not None:
         campaign = campaign.with_samples(args.samples)
+    check_runs(campaign)  # every condition on its arm, before anything is written
     out = args.out if args.out is not None else os.path.join("results", campaign.name)
     with locked_folder(output_folder(out)) as folder:
         result = run_study(

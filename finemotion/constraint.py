@@ -20,6 +20,7 @@ import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -241,12 +242,14 @@ class Constraint:
         if self._partition is None:
             if q is None:
                 raise ConfigError(
-                    "no partition yet: call choose_partition(configurations), name one, or "
+                    "no partition yet: name one (Constraint(..., partition=...)), build one with "
+                    "constraint.with_partition(constraint.choose_partition(configurations)), or "
                     "evaluate Q at a configuration first",
                     name="partition",
                 )
-            return self.choose_partition([q])
-        return self._partition
+            # A constraint evaluated directly, without one: the best there, from now on.
+            self._set_partition(self.choose_partition([q]))
+        return cast(tuple[int, ...], self._partition)
 
     def partition_conditions(
         self, configurations: Iterable[ArrayLike]
@@ -276,16 +279,17 @@ class Constraint:
         return worst
 
     def choose_partition(self, configurations: Iterable[ArrayLike]) -> tuple[int, ...]:
-        """Fix the partition: the ``m`` joints whose ``J2`` is best conditioned over the
-        configurations (the smallest worst-case ``|J_phi| |J2^{-1}|``). Conditions within
-        a relative 1e-9 of the smallest are a tie, which goes to the first candidate in
-        joint order (``itertools.combinations`` of the velocity indices), so that rounding
-        cannot flip the choice.
+        """The best partition for the configurations: the ``m`` joints whose ``J2`` is best
+        conditioned over them (the smallest worst-case ``|J_phi| |J2^{-1}|``). Conditions
+        within a relative 1e-9 of the smallest are a tie, which goes to the first candidate
+        in joint order (``itertools.combinations`` of the velocity indices), so that
+        rounding cannot flip the choice.
 
         Theory: [the partition choice][the-partition-choice].
 
-        If the partition is already set, it is kept and returned; a run never switches
-        partition.
+        The constraint does not change: build the one with that partition with
+        [`with_partition`][finemotion.Constraint.with_partition]. A constraint that has a
+        partition returns it (a run never switches partition).
 
         Raises:
             SingularConstraintError: every candidate is singular at some configuration.
@@ -305,8 +309,21 @@ class Constraint:
                 threshold=self._max_condition,
                 partition=None,
             )
-        self._set_partition(best)
         return best
+
+    def with_partition(
+        self, partition: Sequence[str | int] | None, *, robot: Robot | None = None
+    ) -> Constraint:
+        """A new constraint on the same surface and clearance with ``partition`` (names or
+        velocity indices; ``None``: none yet), on ``robot`` (default: the same arm, e.g. a
+        controller's belief in its place). This one does not change."""
+        return Constraint(
+            self._robot if robot is None else robot,
+            self._surface,
+            self._delta,
+            partition=partition,
+            max_condition=self._max_condition,
+        )
 
     # ------------------------------------------------------------------ kinematics
 

@@ -10,6 +10,7 @@ how much was left out, and the whole value stays on the exception.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 
@@ -23,6 +24,7 @@ __all__ = [
     "FolderLockedError",
     "FrameNotFoundError",
     "IKError",
+    "ImmutableError",
     "IndefiniteModelError",
     "InvalidArrayError",
     "JournalMismatchError",
@@ -101,6 +103,26 @@ class ConfigError(FinemotionError, ValueError):
 
     def __init__(self, message: str, *, name: str | None = None, value: object = None) -> None:
         super().__init__(message)
+        self.name = name
+        self.value = value
+
+
+class ImmutableError(FinemotionError, dataclasses.FrozenInstanceError):
+    """A field of a frozen object (a configuration, a ``Hardware``) was assigned or deleted.
+
+    Such an object never changes after it is built; build a new one instead, e.g. with
+    ``dataclasses.replace(obj, field=value)``. It is an ``AttributeError`` (and a
+    ``dataclasses.FrozenInstanceError``), as for any frozen dataclass.
+
+    Attributes:
+        owner: the class's name.
+        name: the attribute's name.
+        value: the value that was to be assigned (``None`` for a deletion).
+    """
+
+    def __init__(self, message: str, *, owner: str, name: str, value: object = None) -> None:
+        super().__init__(message)
+        self.owner = owner
         self.name = name
         self.value = value
 

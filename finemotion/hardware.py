@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 
 from finemotion import _validation as check
+from finemotion._frozen import immutable
 from finemotion._joints import joint_kind
 from finemotion._validation import FloatArray
 from finemotion.controllers.design import effective_inertia
@@ -91,9 +92,15 @@ VELOCITY_ESTIMATES = ("exact", "difference", "filtered", "observer")
 """What the controller sees as the joint velocity."""
 
 
+@immutable
 @dataclass(frozen=True, kw_only=True)
 class Hardware:
     """A real arm's sensing, actuation and unmodelled friction; every effect off by default.
+
+    It is frozen: a field never changes after it is built (assigning one raises an
+    [`ImmutableError`][finemotion.ImmutableError]); build a new one with
+    ``dataclasses.replace(hardware, delay_periods=2)``. Per-joint values given as lists or
+    arrays are kept as tuples.
 
     Attributes:
         counts_per_revolution: encoder counts per revolution (``None``: exact positions).
@@ -139,6 +146,14 @@ class Hardware:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        # Per-joint values become tuples: a list given (or a preset's) cannot change the
+        # object afterwards, and equal objects compare and hash equal.
+        for name in _PER_JOINT:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray) and value.ndim == 1:
+                object.__setattr__(self, name, tuple(value.tolist()))
+            elif isinstance(value, list | tuple):
+                object.__setattr__(self, name, tuple(value))
         counts = self.counts_per_revolution
         if counts is not None and not (isinstance(counts, int) and counts > 0):
             raise ConfigError(
@@ -184,10 +199,19 @@ class Hardware:
         return self != Hardware(seed=self.seed)
 
     def describe(self) -> dict[str, Any]:
-        """The effects as plain values (for result files)."""
-        return {
-            f: (v.tolist() if isinstance(v, np.ndarray) else v) for f, v in self.__dict__.items()
-        }
+        """The effects as plain values (for result files): per-joint values as lists."""
+        return {f: (list(v) if isinstance(v, tuple) else v) for f, v in self.__dict__.items()}
+
+
+_PER_JOINT = (
+    "torque_noise",
+    "torque_limits",
+    "torque_rate_limit",
+    "coulomb_friction",
+    "viscous_friction",
+    "stribeck_friction",
+)
+"""The fields of [`Hardware`][finemotion.Hardware] that take a scalar or one value per joint."""
 
 
 def _per_joint(value: Any, nv: int, name: str, *, allow_zero: bool = True) -> FloatArray:

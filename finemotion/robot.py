@@ -2,18 +2,22 @@
 
 A [`Robot`][finemotion.Robot] is immutable from the outside: every change of parameters
 (``with_parameters``, ``perturbed``, ``with_payload``, ``with_damping``) returns a new
-``Robot`` with its own ``pin.Model`` and ``pin.Data``, so that the true arm of a plant
-and the belief of a controller never share state.
+``Robot`` with its own ``pin.Model``, so that the true arm of a plant and the belief of a
+controller never share state. A Robot's methods compute in a ``pin.Data`` of the calling
+thread's own, so that a plant, a controller and a design routine running at once on one
+Robot never write into the same Data either.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -70,6 +74,20 @@ class Payload:
     name: str
     frame: str
     inertia: pin.Inertia
+
+
+class _Scratch(threading.local):
+    """A Robot's working memory, one per thread: made in each thread on its first use of
+    the Robot (in the thread that builds the Robot, at once).
+
+    Attributes:
+        data: the ``pin.Data`` the dynamics and regressors compute in.
+        kinematics: the tool point's kinematics (its own model copy and data).
+    """
+
+    def __init__(self, model: pin.Model, tool_id: int) -> None:
+        self.data = model.createData()
+        self.kinematics = ToolKinematics(model, tool_id)
 
 
 class Robot:
@@ -147,8 +165,7 @@ class Robot:
                 )
             )
         self._tool_id = frame_id
-        self._data = self._model.createData()
-        self._kinematics = ToolKinematics(self._model, frame_id)
+        self._scratch = _Scratch(self._model, frame_id)
         if reference_configuration is None:
             q_ref = mid_range_configuration(self._model)
         else:
@@ -491,6 +508,17 @@ class Robot:
             f"tool_frame={self._tool_frame!r}, total_mass={self.total_mass:.3f} kg)"
         )
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle or a copy keeps: everything but the per-thread scratch data."""
+        state = self.__dict__.copy()
+        del state["_scratch"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a pickle or a copy, with scratch data of its own."""
+        self.__dict__.update(state)
+        self._scratch = _Scratch(self._model, self._tool_id)
+
     # ------------------------------------------------------------------ state checks
 
     def random_configuration(self, rng: np.random.Generator) -> FloatArray:
@@ -523,7 +551,7 @@ class Robot:
         Args:
             q: joint positions, shape (nq,) [rad].
         """
-        return self._kinematics.position(self._q(q))
+        return self._scratch.kinematics.position(self._q(q))
 
     def tool_jacobian(self, q: ArrayLike) -> FloatArray:
         """Linear Jacobian of the tool point ``J_p(q)``, shape (3, nv), LOCAL_WORLD_ALIGNED.
@@ -531,18 +559,18 @@ class Robot:
         Args:
             q: joint positions, shape (nq,) [rad].
         """
-        return self._kinematics.jacobian(self._q(q))[1]
+        return self._scratch.kinematics.jacobian(self._q(q))[1]
 
     def tool_velocity(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """World velocity of the tool point, ``xdot = J_p v``, shape (3,) [m/s]."""
-        return self._kinematics.velocity(self._q(q), self._v(v))[1]
+        return self._scratch.kinematics.velocity(self._q(q), self._v(v))[1]
 
     def tool_drift_acceleration(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """Classical linear acceleration of the tool point at zero joint acceleration.
 
         ``a0 = Jdot_p v``, so that ``xddot = J_p qdd + a0``; shape (3,) [m/s^2].
         """
-        return self._kinematics.drift_acceleration(self._q(q), self._v(v))
+        return self._scratch.kinematics.drift_acceleration(self._q(q), self._v(v))
 
     def tool_jacobian_derivative(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """Time derivative of the tool Jacobian, ``Jdot_p(q, v)``, shape (3, nv) [m/s per rad].
@@ -551,14 +579,14 @@ class Robot:
         ``d/dt J_p(q(t)) = Jdot_p`` and ``Jdot_p v`` =
         [`tool_drift_acceleration`][finemotion.Robot.tool_drift_acceleration].
         """
-        return np.array(self._kinematics.second_order(self._q(q), self._v(v))[2])
+        return np.array(self._scratch.kinematics.second_order(self._q(q), self._v(v))[2])
 
     # ------------------------------------------------------------------ dynamics
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """Joint-space inertia matrix ``M(q)``, symmetric, shape (nv, nv) [kg m^2]."""
         # pin >= 4 returns the full symmetric matrix (tests check it against closed forms).
-        return pin.crba(self._model, self._data, self._q(q))
+        return pin.crba(self._model, self._scratch.data, self._q(q))
 
     def coriolis_matrix(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """Christoffel-consistent Coriolis matrix ``C(q, v)``, shape (nv, nv).
@@ -567,26 +595,28 @@ class Robot:
         which is [`damping`][finemotion.Robot.damping].
         """
         q, v = self._q(q), self._v(v)
-        return np.array(pin.computeCoriolisMatrix(self._model, self._data, q, v))
+        return np.array(pin.computeCoriolisMatrix(self._model, self._scratch.data, q, v))
 
     def gravity(self, q: ArrayLike) -> FloatArray:
         """Generalized gravity ``g(q)``, shape (nv,) [N m]."""
-        return np.array(pin.computeGeneralizedGravity(self._model, self._data, self._q(q)))
+        return np.array(pin.computeGeneralizedGravity(self._model, self._scratch.data, self._q(q)))
 
     def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """``C(q, v) v + B0 v + g(q)``, shape (nv,) [N m]."""
         q, v = self._q(q), self._v(v)
-        return pin.nonLinearEffects(self._model, self._data, q, v) + self._model.damping * v
+        return pin.nonLinearEffects(self._model, self._scratch.data, q, v) + self._model.damping * v
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
         """``tau = M a + C v + B0 v + g``, shape (nv,) [N m] (RNEA)."""
         q, v, a = self._q(q), self._v(v), self._v(a, "a")
-        return pin.rnea(self._model, self._data, q, v, a) + self._model.damping * v
+        return pin.rnea(self._model, self._scratch.data, q, v, a) + self._model.damping * v
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Joint accelerations ``qdd`` of the free arm under ``tau``, shape (nv,) (ABA)."""
         q, v, tau = self._q(q), self._v(v), self._v(tau, "tau")
-        return np.array(pin.aba(self._model, self._data, q, v, tau - self._model.damping * v))
+        return np.array(
+            pin.aba(self._model, self._scratch.data, q, v, tau - self._model.damping * v)
+        )
 
     # ------------------------------------------------------------------ parameters
 
@@ -794,7 +824,7 @@ class Robot:
         model = self._model
         q = check.shaped(q, model.nq, "q")
         v, a = check.shaped(v, model.nv, "v"), check.shaped(a, model.nv, "a")
-        Y = joint_torque_regressor(model, self._data, q, v, a)
+        Y = joint_torque_regressor(model, self._scratch.data, q, v, a)
         # Gravity columns carry q and friction columns v: a non-finite input shows in Y.
         return check.finite_result(Y, {"q": q, "v": v, "a": a})
 
@@ -823,7 +853,7 @@ class Robot:
         q = check.shaped(q, model.nq, "q")
         v, v_r = check.shaped(v, nv, "v"), check.shaped(v_r, nv, "v_r")
         a_r = check.shaped(a_r, nv, "a_r")
-        Y_r = slotine_li_regressor(model, self._data, q, v, v_r, a_r)
+        Y_r = slotine_li_regressor(model, self._scratch.data, q, v, v_r, a_r)
         return check.finite_result(Y_r, {"q": q, "v": v, "v_r": v_r, "a_r": a_r})
 
     def base_parameters(
@@ -852,12 +882,13 @@ class Robot:
                 f"n_samples must be >= 1, got {n_samples}", name="n_samples", value=n_samples
             )
         rng = np.random.default_rng(0) if rng is None else rng
+        data = self._scratch.data
         rows = []
         for _ in range(n_samples):
             q = self.random_configuration(rng)
             v = rng.standard_normal(self.nv)
             a = rng.standard_normal(self.nv)
-            rows.append(joint_torque_regressor(self._model, self._data, q, v, a))
+            rows.append(joint_torque_regressor(self._model, data, q, v, a))
         W = np.vstack(rows)
         names = list(self.parameter_names)
         if not include_damping:
@@ -878,7 +909,7 @@ class Robot:
         Returns:
             The path written.
         """
-        from finemotion._urdf import write_urdf
+        from finemotion._urdf import write_urdf  # yourdfpy takes a quarter second to import
 
         return write_urdf(self, Path(path))
 

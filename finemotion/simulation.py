@@ -8,7 +8,9 @@ The loop owns time and state ``(q, v, z)``, where ``z`` is the controller's stat
 - **sampled control** (``control_period``): the controller runs at the sampling
   instants, its torque is held (zero-order hold) while the plant advances over
   ``control_period / dt`` steps ([`Plant.advance`][finemotion.Plant.advance]), and
-  ``z`` advances by one Euler step per period, as a digital controller's would.
+  ``z`` advances by one Euler step per period, as a digital controller's would. This is
+  the loop of [`finemotion.loop`][finemotion.loop] (with the hardware, if any, between the
+  controller and the plant), the one the real-time benchmark runs against the wall clock.
 
 Integrators: ``"rk4"`` (fixed step ``dt``, [`rk4_step`][finemotion.integration.rk4_step]), or
 scipy's adaptive ``"rk45"`` and ``"dop853"`` (``rtol``/``atol``), stepped by hand so that
@@ -25,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,7 @@ from finemotion.errors import (
 )
 from finemotion.hardware import Hardware, HardwareLoop
 from finemotion.integration import rk4_step
+from finemotion.loop import DIRECT, RunLog, SimulatedHardware, run_sampled
 from finemotion.plants.plant import Plant
 from finemotion.results import SimulationResult
 from finemotion.robot_source import RobotSource
@@ -241,14 +243,14 @@ def simulate(
     if integrator == "rk4" and compiled is None:
         stage_times = times if sampled else np.concatenate([times, times[:-1] + 0.5 * dt])
         controller.prepare(stage_times[::substeps] if sampled else stage_times)
-    log = _Log(robot.nq, robot.nv, controller, plant)
-    z = controller.init()
-    loop = _Loop(plant, controller, max_velocity)
-    status, message = "completed", ""
-    bar = _progress(progress, n_steps)
     devices = None
     if hardware is not None and control_period is not None:  # checked above: both or neither
         devices = HardwareLoop(hardware, robot, float(control_period), model=controller.model)
+    z = controller.init()
+    rows = times.size if compiled is None else 0  # the compiled loop logs by itself
+    log = RunLog(controller, plant, rows, hardware=devices is not None)
+    status, message = "completed", ""
+    bar = _progress(progress, n_steps)
     logs: dict[str, FloatArray] | None = None
     try:
         if compiled is not None:
@@ -257,16 +259,29 @@ def simulate(
                 bar.update(logs["t"].size - 1)
             if ended is not None:
                 raise ended
-        elif devices is not None:
-            loop.run_hardware(times, q, v, z, dt, substeps, log, bar, devices)
         elif integrator == "rk4" and sampled:
-            loop.run_sampled(times, q, v, z, dt, substeps, log, bar)
-        elif integrator == "rk4":
-            loop.run_continuous(times, q, v, z, dt, log, bar)
-        else:
-            loop.run_adaptive(
-                times, q, v, z, substeps if sampled else 0, integrator, rtol, atol, log, bar
+            run_sampled(
+                times,
+                q,
+                v,
+                z,
+                h=dt,
+                substeps=substeps,
+                step=controller.step,
+                arm=plant,
+                log=log,
+                max_velocity=max_velocity,
+                hardware=DIRECT if devices is None else SimulatedHardware(devices, plant),
+                bar=bar,
             )
+        else:
+            loop = _Loop(plant, controller, max_velocity)
+            if integrator == "rk4":
+                loop.run_continuous(times, q, v, z, dt, log, bar)
+            else:
+                loop.run_adaptive(
+                    times, q, v, z, substeps if sampled else 0, integrator, rtol, atol, log, bar
+                )
     except (FinemotionError, np.linalg.LinAlgError) as e:
         status, message = _ended_by(e)
     finally:
@@ -292,11 +307,12 @@ def simulate(
     result = _measure(logs, plant, controller, measured, status, message, config, compiled)
     if devices is None:
         return result
+    sensing = log.sensing()
     return dataclasses.replace(
         result,
-        q_measured=log.column_of(log.measured, 0, robot.nq),
-        v_measured=log.column_of(log.measured, 1, robot.nv),
-        tau_applied=log.column_of(log.measured, 2, robot.nv),
+        q_measured=sensing["q_measured"],
+        v_measured=sensing["v_measured"],
+        tau_applied=sensing["tau_applied"],
         hardware_events={
             "saturation": devices.saturation_events,
             "rate_limit": devices.rate_limit_events,
@@ -400,77 +416,10 @@ def _measured_task(task: Constraint | str | None, controller: Controller) -> Con
 # ---------------------------------------------------------------------- stepping
 
 
-class _Log:
-    """What the loop computes, appended per sample and stacked, time first, at the end."""
-
-    def __init__(self, nq: int, nv: int, controller: Controller, plant: Plant) -> None:
-        self.m = controller.constraint.dim if controller.constraint is not None else 0
-        self.k = (
-            controller.constraint.robot.nv - self.m if controller.constraint is not None else nv
-        )
-        self.nq, self.nv = nq, nv
-        self.p = controller.num_parameters
-        self.nz = controller.init().size
-        self.theta_hat = controller.theta_hat
-        self.plant_m = plant.multiplier_size
-        self.rows: list[
-            tuple[float, FloatArray, FloatArray, FloatArray, Command, FloatArray, FloatArray]
-        ] = []
-        # With hardware: what the controller saw and the torque the arm received, per row.
-        self.measured: list[tuple[FloatArray, FloatArray, FloatArray]] = []
-
-    @property
-    def count(self) -> int:
-        return len(self.rows)
-
-    def write(
-        self,
-        t: float,
-        q: FloatArray,
-        v: FloatArray,
-        z: FloatArray,
-        cmd: Command,
-        plant_lam: FloatArray,
-        contact: FloatArray,
-    ) -> None:
-        self.rows.append((t, q, v, z, cmd, plant_lam, contact))
-
-    def drop_last(self) -> None:
-        self.rows.pop()
-        if len(self.measured) > len(self.rows):
-            self.measured.pop()
-
-    def column_of(self, values: Sequence[tuple[FloatArray, ...]], k: int, width: int) -> FloatArray:
-        """Entry ``k`` of each hardware row, stacked (T, width)."""
-        return np.array([r[k] for r in values], dtype=float).reshape(len(values), width)
-
-    def stack(self) -> dict[str, FloatArray]:
-        rows = self.rows
-        n = len(rows)
-
-        def column(values: list[FloatArray], width: int) -> FloatArray:
-            return np.array(values, dtype=float).reshape(n, width)
-
-        z = column([r[3] for r in rows], self.nz)
-        return {
-            "t": np.array([r[0] for r in rows], dtype=float),
-            "q": column([r[1] for r in rows], self.nq),
-            "v": column([r[2] for r in rows], self.nv),
-            "theta": np.array(self.theta_hat(z), dtype=float).reshape(n, self.p),
-            "z": z,
-            "tau": column([r[4].tau for r in rows], self.nv),
-            "S": column([r[4].S for r in rows], self.nv),
-            "e": column([r[4].tracking_error for r in rows], self.k),
-            "lam": column([r[4].lambda_hat for r in rows], self.m),
-            "u": column([r[4].u_cs for r in rows], self.m),
-            "cond": np.array([r[4].condition_number for r in rows], dtype=float),
-            "plant_lam": column([r[5] for r in rows], self.plant_m),
-            "contact": column([r[6] for r in rows], 3),
-        }
-
-
 class _Loop:
-    """The stepping of one run: the controller and the plant, with the divergence check."""
+    """The stepping of a run under continuous control, or by an adaptive integrator: the
+    controller and the plant, with the divergence check (sampled control by RK4 is
+    [`run_sampled`][finemotion.loop.run_sampled])."""
 
     def __init__(self, plant: Plant, controller: Controller, max_velocity: float) -> None:
         self.plant = plant
@@ -479,7 +428,6 @@ class _Loop:
         self.model = model
         self.nq, self.nv = model.nq, model.nv
         self.max_velocity = check.positive(max_velocity, "max_velocity")
-        self.contact = plant.contact_force
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         return q + dq if self.nq == self.nv else pin.integrate(self.model, q, dq)
@@ -496,110 +444,6 @@ class _Loop:
         if not speed <= self.max_velocity:
             raise SimulationDivergedError.joint_speed(t, speed, self.max_velocity)
 
-    def held_step(
-        self,
-        t: float,
-        q: FloatArray,
-        v: FloatArray,
-        z: FloatArray,
-        cmd: Command,
-        tau: FloatArray,
-        h: float,
-        log: _Log,
-        t_next: float,
-    ) -> tuple[FloatArray, FloatArray]:
-        """One plant step under the held torque ``tau``; the sample at ``t`` is logged (also
-        when the plant fails: it was computed before), then the divergence check."""
-        try:
-            stepped = self.plant.advance(t, q, v, tau, h)
-        except SimulationDivergedError:
-            log.write(t, q, v, z, cmd, np.zeros(log.plant_m), self.contact())
-            raise
-        log.write(t, q, v, z, cmd, stepped.multiplier, stepped.contact_force)
-        self.check(t_next, stepped.q, stepped.v)
-        return stepped.q, stepped.v
-
-    def run_sampled(
-        self,
-        times: FloatArray,
-        q: FloatArray,
-        v: FloatArray,
-        z: FloatArray,
-        h: float,
-        substeps: int,
-        log: _Log,
-        bar: Any,
-    ) -> None:
-        """Zero-order hold: the command of each sampling instant, held over ``substeps``
-        plant steps; ``z`` takes one Euler step per period."""
-        step = self.controller.step
-        n = times.size - 1
-        cmd, z_dot = step(float(times[0]), q, v, z)
-        for k in range(n):
-            t = float(times[k])
-            z_now = z
-            if k % substeps == 0:
-                if k:
-                    cmd, z_dot = step(t, q, v, z)
-                z = z + (substeps * h) * z_dot
-            q, v = self.held_step(t, q, v, z_now, cmd, cmd.tau, h, log, float(times[k + 1]))
-            if bar is not None and (k + 1) % 100 == 0:
-                bar.update(100)
-        t = float(times[n])
-        if n % substeps == 0:
-            cmd, _ = step(t, q, v, z)
-        _, lam = self.plant.acceleration(t, q, v, cmd.tau)
-        log.write(t, q, v, z, cmd, lam, self.contact())
-
-    def run_hardware(
-        self,
-        times: FloatArray,
-        q: FloatArray,
-        v: FloatArray,
-        z: FloatArray,
-        h: float,
-        substeps: int,
-        log: _Log,
-        bar: Any,
-        devices: HardwareLoop,
-    ) -> None:
-        """Sampled control through the hardware: the controller steps on the measurement,
-        its command goes through the actuators, friction acts on the true arm."""
-        step, accel = self.controller.step, self.plant.acceleration
-        n = times.size - 1
-        friction = devices.has_friction
-        measured = devices.measure(q, v)
-        cmd, z_dot = step(float(times[0]), measured[0], measured[1], z)
-        target = devices.command(cmd.tau)
-        for k in range(n):
-            t = float(times[k])
-            z_now = z
-            if k % substeps == 0:
-                if k:
-                    measured = devices.measure(q, v)
-                    cmd, z_dot = step(t, measured[0], measured[1], z)
-                    target = devices.command(cmd.tau)
-                z = z + (substeps * h) * z_dot
-            tau = devices.apply(target, h)
-            if friction:
-                a_free, _ = accel(t, q, v, tau)
-                tau = tau + devices.friction(q, v, a_free, h)
-            latest = devices.measured[-1]  # logged before the delay
-            log.measured.append((latest[0], latest[1], tau))
-            q, v = self.held_step(t, q, v, z_now, cmd, tau, h, log, float(times[k + 1]))
-            if bar is not None and (k + 1) % 100 == 0:
-                bar.update(100)
-        t = float(times[n])
-        if n % substeps == 0:
-            measured = devices.measure(q, v)
-            cmd, _ = step(t, measured[0], measured[1], z)
-            target = devices.command(cmd.tau)
-        tau = devices.apply(target, 0.0)
-        latest = devices.measured[-1]
-        log.measured.append((latest[0], latest[1], tau))
-        _, lam = self.plant.acceleration(t, q, v, tau)
-        log.write(t, q, v, z, cmd, lam, self.contact())
-
     def run_continuous(
         self,
         times: FloatArray,
@@ -607,7 +451,7 @@ class _Loop:
         v: FloatArray,
         z: FloatArray,
         h: float,
-        log: _Log,
+        log: RunLog,
         bar: Any,
     ) -> None:
         """The controller inside RK4: ``(q, v, z)`` integrated together."""
@@ -618,7 +462,7 @@ class _Loop:
         def rate(t: float, y: FloatArray) -> FloatArray:
             q_k, v_k, z_k = y[:nq], y[nq:qv], y[qv:]
             command, z_rate = step(t, q_k, v_k, z_k)
-            a, _ = accel(t, q_k, v_k, command.tau)
+            a = accel(t, q_k, v_k, command.tau).a
             return np.concatenate((v_k, a, z_rate))
 
         n = times.size - 1
@@ -627,8 +471,8 @@ class _Loop:
             t = float(times[k])
             if k:
                 cmd, z_dot = step(t, q, v, z)
-            a1, lam = accel(t, q, v, cmd.tau)
-            log.write(t, q, v, z, cmd, lam, self.contact())
+            a1, lam, contact = accel(t, q, v, cmd.tau)
+            log.write(t, q, v, z, cmd, lam, contact)
             y = rk4_step(
                 rate,
                 t,
@@ -644,8 +488,8 @@ class _Loop:
                 bar.update(100)
         t = float(times[n])
         cmd, _ = step(t, q, v, z)
-        _, lam = accel(t, q, v, cmd.tau)
-        log.write(t, q, v, z, cmd, lam, self.contact())
+        _, lam, contact = accel(t, q, v, cmd.tau)
+        log.write(t, q, v, z, cmd, lam, contact)
 
     def run_adaptive(
         self,
@@ -657,7 +501,7 @@ class _Loop:
         method: str,
         rtol: float,
         atol: float,
-        log: _Log,
+        log: RunLog,
         bar: Any,
     ) -> None:
         from scipy.integrate import DOP853, RK45
@@ -678,15 +522,15 @@ class _Loop:
                 cmd, z_dot = step(t, q, v, z)
             else:
                 cmd, z_dot = held, np.zeros(nz)
-            a, _ = accel(t, q, v, cmd.tau)
+            a = accel(t, q, v, cmd.tau).a
             return np.concatenate([v, a, z_dot])
 
         def record(t: float, y: FloatArray) -> None:
             q, v, z = unpack(y)
             cmd = held if held is not None else step(t, q, v, z)[0]
-            _, lam = accel(t, q, v, cmd.tau)
+            _, lam, contact = accel(t, q, v, cmd.tau)
             self.check(t, q, v)
-            log.write(t, q, v, z, cmd, lam, self.contact())
+            log.write(t, q, v, z, cmd, lam, contact)
 
         h = float(times[1] - times[0])
         chunks = (

@@ -19,7 +19,13 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/eigen/dense.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/variant.h>
 #include <nanobind/stl/vector.h>
+
+#include <optional>
+#include <type_traits>
+#include <variant>
 
 #include <memory>
 
@@ -38,82 +44,166 @@ Model model_of(nb::handle obj) {
   return model();  // a copy: the run never shares a model with Python
 }
 
-template <typename T>
-T item(const nb::dict &d, const char *key) {
-  if (!d.contains(key)) throw nb::key_error(key);
-  return nb::cast<T>(d[key]);
+// The typed compiled forms the Python classes' `compiled()` methods build. Their fields are
+// set by name from Python; the Run checks every size and value against its models before it
+// copies them, so that nothing the Python side holds can make it index out of bounds.
+
+// What both adaptive laws (FineMotionController, SlotineLiController) adapt with.
+struct Adaptation {
+  Vec Kd, Gamma, theta0;
+  bool consistent = false;
+  double consistency_inverse_period = 0.0;
+  bool robust = false;
+  double dead_zone = 0.0, leakage = 0.0;
+  bool e_modification = false;
+};
+
+struct FineMotionLaw {
+  Adaptation adaptation;
+  Vec alpha, lambda_d, damping0;
+  std::vector<int> q1, q2;
+  bool adapts = false, estimate = false;
+  StabilizerLaw stabilizer = NoStabilizerLaw();
+  std::vector<SurfaceLaw> surface;
+  double delta = 0.0, max_condition = kInf;
+  long frame = -1;
+};
+
+struct SlotineLiLaw {
+  Adaptation adaptation;
+  Vec Lambda;
+};
+
+struct ComputedTorqueLaw {
+  Vec Kp, Kv, damping;
+};
+
+using ControllerLaw = std::variant<FineMotionLaw, SlotineLiLaw, ComputedTorqueLaw>;
+
+// A Push: a constant force at the tool point for start <= t < end.
+struct PushForce {
+  Vec3 force;
+  double start, end;
+  long frame;
+  PushForce(const Vec &force_, double start_, double end_, long frame_)
+      : force(point3(force_, "Push", "force")), start(positive(start_, "Push", "start", true)),
+        end(finite(end_, "Push", "end")), frame(frame_) {
+    if (!(end > start)) refuse("Push", "end must be after start, got " + shown(end));
+  }
+};
+
+struct FreePlantLaw {
+  Vec damping;
+  std::optional<PushForce> push;
+};
+
+void check_frame(long frame, const Model &model, const char *owner) {
+  if (frame < 0 || frame >= static_cast<long>(model.nframes))
+    refuse(owner, "frame " + std::to_string(frame) + " is not a frame of the model (it has " +
+                      std::to_string(model.nframes) + ")");
 }
 
-Surface surface_of(const nb::list &spec) {
-  Surface out;
-  for (nb::handle h : spec) {
-    nb::dict d = nb::cast<nb::dict>(h);
-    SurfacePart s;
-    const std::string kind = item<std::string>(d, "kind");
-    if (kind == "plane") {
-      s.kind = 0;
-      s.point = item<Vec>(d, "point");
-      s.normal = item<Vec>(d, "normal");
-    } else if (kind == "sphere") {
-      s.kind = 1;
-      s.point = item<Vec>(d, "center");
-      s.radius = item<double>(d, "radius");
-    } else if (kind == "cylinder") {
-      s.kind = 2;
-      s.point = item<Vec>(d, "point");
-      s.radius = item<double>(d, "radius");
-      s.projector = item<Mat>(d, "projector");
-    } else if (kind == "wave") {
-      s.kind = 3;
-      s.amplitude = item<double>(d, "amplitude");
-      s.kx = item<double>(d, "kx");
-      s.ky = item<double>(d, "ky");
-      s.height = item<double>(d, "height");
-    } else {
-      throw nb::value_error(("unknown surface kind " + kind).c_str());
+void check_adaptation(const Adaptation &a, const Model &model, const char *owner) {
+  const long nv = model.nv, p = a.theta0.size();
+  if (p != 10 * (static_cast<long>(model.njoints) - 1) + nv)
+    refuse(owner, "theta0 has " + std::to_string(p) + " parameters, the model " +
+                      std::to_string(10 * (model.njoints - 1) + nv) +
+                      " (10 per body and a damping per joint)");
+  finite_vector(a.theta0, p, owner, "theta0");
+  finite_vector(a.Kd, nv, owner, "Kd");
+  finite_vector(a.Gamma, p, owner, "Gamma");
+  for (long i = 0; i < nv; ++i) positive(a.Kd[i], owner, "Kd");
+  for (long i = 0; i < p; ++i) positive(a.Gamma[i], owner, "Gamma", true);
+  positive(a.consistency_inverse_period, owner, "consistency_inverse_period", true);
+  positive(a.dead_zone, owner, "dead_zone", true);
+  positive(a.leakage, owner, "leakage", true);
+}
+
+void set_adaptation(Controller &c, const Adaptation &a) {
+  c.Kd = a.Kd;
+  c.Gamma = a.Gamma;
+  c.theta0 = a.theta0;
+  c.p = static_cast<int>(a.theta0.size());
+  c.n10 = c.p - c.nv;
+  c.adapting = (c.Gamma.array() > 0.0).cast<double>();
+  c.consistent.on = a.consistent;
+  c.consistent.n_bodies = c.n10 / 10;
+  c.consistent.inverse_period = a.consistency_inverse_period;
+  c.robust.on = a.robust;
+  c.robust.dead_zone = a.dead_zone;
+  c.robust.leakage = a.leakage;
+  c.robust.e_modification = a.e_modification;
+}
+
+// The partition (q1, q2) of the velocity indices: m of them in q2, the rest in q1.
+void check_partition(const FineMotionLaw &law, long nv, long m) {
+  const char *owner = "FineMotionController";
+  same_size(static_cast<long>(law.q2.size()), m, owner, "q2");
+  same_size(static_cast<long>(law.q1.size()), nv - m, owner, "q1");
+  std::vector<int> seen(nv, 0);
+  for (const auto *part : {&law.q1, &law.q2})
+    for (int i : *part) {
+      if (i < 0 || i >= nv || seen[i]++)
+        refuse(owner, "q1 and q2 must split the " + std::to_string(nv) +
+                          " velocity indices, got index " + std::to_string(i));
     }
-    out.parts.push_back(s);
-  }
-  return out;
 }
 
-Stabilizer stabilizer_of(const nb::dict &d) {
-  Stabilizer s;
-  const std::string kind = item<std::string>(d, "name");
-  if (kind == "none") {
-    s.kind = 0;
-  } else if (kind == "baumgarte") {
-    s.kind = 1;
-    const double a = item<double>(d, "a"), b = item<double>(d, "b");
-    s.kd = a + b;
-    s.kp = a * b;
-  } else if (kind == "pid") {
-    s.kind = 2;
-    s.kp = item<double>(d, "kp");
-    s.ki = item<double>(d, "ki");
-    s.kd = item<double>(d, "kd");
-    s.state_size = 1;
-  } else if (kind == "sliding_mode") {
-    s.kind = 3;
-    s.a = item<double>(d, "a");
-    s.b = item<double>(d, "b");
-    s.nu = item<double>(d, "nu");
-    s.inverse_layer = 1.0 / item<double>(d, "boundary_layer");
-  } else if (kind == "sampled_sliding_mode") {
-    s.kind = 4;
-    s.a = item<double>(d, "a");
-    s.b = item<double>(d, "b");
-    s.nu = item<double>(d, "nu");
-    s.period = item<double>(d, "period");
-    s.inverse_period = 1.0 / s.period;
-    s.inverse_layer = 1.0 / item<double>(d, "boundary_layer");
-    s.compensation = item<double>(d, "compensation");
-    s.delay = item<int>(d, "delay_periods");
-    s.state_size = 2 + s.delay;
-  } else {
-    throw nb::value_error(("unknown stabilizer " + kind).c_str());
-  }
-  return s;
+void set_fine_motion(Controller &c, const FineMotionLaw &law) {
+  const char *owner = "FineMotionController";
+  const long nv = c.model.nv, m = static_cast<long>(law.surface.size());
+  if (m < 1 || m >= nv)
+    refuse(owner, "the surface has " + std::to_string(m) + " components; the arm has " +
+                      std::to_string(nv) + " joints (1 <= m < nv)");
+  check_adaptation(law.adaptation, c.model, owner);
+  check_partition(law, nv, m);
+  finite_vector(law.alpha, nv - m, owner, "alpha");
+  finite_vector(law.lambda_d, m, owner, "lambda_d");
+  finite_vector(law.damping0, nv, owner, "damping0");
+  positive(law.delta, owner, "delta", true);
+  if (!(law.max_condition > 0.0)) refuse(owner, "max_condition must be > 0");
+  check_frame(law.frame, c.model, owner);
+  c.law = Law::FineMotion;
+  set_adaptation(c, law.adaptation);
+  c.m = static_cast<int>(m);
+  c.alpha = law.alpha;
+  c.lambda_d = law.lambda_d;
+  c.q1 = law.q1;
+  c.q2 = law.q2;
+  c.i2 = c.q2[0];
+  c.adapts = law.adapts;
+  c.estimate = law.estimate;
+  c.damping0 = law.damping0;
+  c.stabilizer = Stabilizer{law.stabilizer};
+  c.surface = Surface{law.surface};
+  c.delta = law.delta;
+  c.max_condition = law.max_condition;
+  c.nz = c.p + c.stabilizer.state_size() * c.m;
+}
+
+void set_slotine_li(Controller &c, const SlotineLiLaw &law) {
+  const char *owner = "SlotineLiController";
+  check_adaptation(law.adaptation, c.model, owner);
+  finite_vector(law.Lambda, c.model.nv, owner, "Lambda");
+  c.law = Law::SlotineLi;
+  set_adaptation(c, law.adaptation);
+  c.Lambda = law.Lambda;
+  c.nz = c.p;
+}
+
+void set_computed_torque(Controller &c, const ComputedTorqueLaw &law) {
+  const char *owner = "ComputedTorqueController";
+  const long nv = c.model.nv;
+  finite_vector(law.Kp, nv, owner, "Kp");
+  finite_vector(law.Kv, nv, owner, "Kv");
+  finite_vector(law.damping, nv, owner, "damping");
+  for (long i = 0; i < nv; ++i) positive(law.Kv[i], owner, "Kv");
+  c.law = Law::ComputedTorque;
+  c.p = c.n10 = c.m = c.nz = 0;
+  c.Kp = law.Kp;
+  c.Kv = law.Kv;
+  c.Kp_over_Kv = c.Kp.cwiseQuotient(c.Kv);
+  c.damping = law.damping;
 }
 
 // ------------------------------------------------------------------ the log
@@ -149,71 +239,57 @@ struct Log {
 
 class Run {
  public:
-  Run(nb::handle plant_model, nb::handle controller_model, const nb::dict &spec)
+  Run(nb::handle plant_model, nb::handle controller_model, const FreePlantLaw &plant,
+      const ControllerLaw &law, double max_velocity)
       : plant_(model_of(plant_model)), controller_(model_of(controller_model)) {
     Controller &c = controller_;
-    const std::string kind = item<std::string>(spec, "controller");
-    c.kind = kind == "fine_motion" ? 0 : (kind == "slotine_li" ? 1 : 2);
+    if (c.model.nq != plant_.model.nq || c.model.nv != plant_.model.nv)
+      refuse("Run", "the controller's model (nq " + std::to_string(c.model.nq) + ", nv " +
+                        std::to_string(c.model.nv) + ") and the plant's (nq " +
+                        std::to_string(plant_.model.nq) + ", nv " +
+                        std::to_string(plant_.model.nv) + ") differ");
     c.nq_is_nv = c.model.nq == c.model.nv;
     c.nv = c.model.nv;
-    c.p = item<int>(spec, "p");
-    c.n10 = c.p - c.nv;
-    c.m = item<int>(spec, "m");
-    c.nz = item<int>(spec, "nz");
-    auto vec = [&](const char *key) { return item<Vec>(spec, key); };
-    if (c.kind == 2) {
-      c.Kp = vec("Kp");
-      c.Kv = vec("Kv");
-      c.Kp_over_Kv = c.Kp.cwiseQuotient(c.Kv);
-      c.damping = vec("damping");
-    } else {
-      c.Kd = vec("Kd");
-      c.Gamma = vec("Gamma");
-      c.theta0 = vec("theta0");
-      c.adapting = (c.Gamma.array() > 0.0).cast<double>();
-      c.consistent.on = item<bool>(spec, "consistent");
-      c.consistent.n_bodies = c.n10 / 10;
-      c.consistent.inverse_period = item<double>(spec, "consistency_inverse_period");
-      c.robust.on = item<bool>(spec, "robust");
-      c.robust.dead_zone = item<double>(spec, "dead_zone");
-      c.robust.leakage = item<double>(spec, "leakage");
-      c.robust.e_modification = item<std::string>(spec, "leakage_kind") == "e";
-    }
-    if (c.kind == 1) c.Lambda = vec("Lambda");
-    if (c.kind == 0) {
-      c.alpha = vec("alpha");
-      c.lambda_d = vec("lambda_d");
-      c.q1 = item<std::vector<int>>(spec, "q1");
-      c.q2 = item<std::vector<int>>(spec, "q2");
-      c.i2 = c.q2[0];
-      c.adapts = item<bool>(spec, "adapts");
-      c.estimate = item<bool>(spec, "estimate");
-      c.damping0 = vec("damping0");
-      c.stabilizer = stabilizer_of(item<nb::dict>(spec, "stabilizer"));
-      c.surface = surface_of(item<nb::list>(spec, "surface"));
-      c.delta = item<double>(spec, "delta");
-      c.max_condition = item<double>(spec, "max_condition");
-      controller_tool_.reset(new Tool(c.model, item<long>(spec, "controller_frame")));
-      c.tool = controller_tool_.get();
-    }
+    std::visit(
+        [&](const auto &l) {
+          using L = std::decay_t<decltype(l)>;
+          if constexpr (std::is_same_v<L, FineMotionLaw>) {
+            set_fine_motion(c, l);
+            controller_tool_.reset(new Tool(c.model, l.frame));
+            c.tool = controller_tool_.get();
+          } else if constexpr (std::is_same_v<L, SlotineLiLaw>) {
+            set_slotine_li(c, l);
+          } else {
+            set_computed_torque(c, l);
+          }
+        },
+        law);
     Plant &pl = plant_;
-    pl.damping = vec("plant_damping");
+    pl.damping = finite_vector(plant.damping, pl.model.nv, "FreePlant", "damping");
     pl.damped = (pl.damping.array() != 0.0).any();
     pl.nq_is_nv = pl.model.nq == pl.model.nv;
-    pl.push = item<bool>(spec, "push");
+    pl.push = plant.push.has_value();
     if (pl.push) {
-      pl.force = item<Vec>(spec, "push_force");
-      pl.start = item<double>(spec, "push_start");
-      pl.end = item<double>(spec, "push_end");
-      plant_tool_.reset(new Tool(pl.model, item<long>(spec, "plant_frame")));
+      check_frame(plant.push->frame, pl.model, "Push");
+      pl.force = plant.push->force;
+      pl.start = plant.push->start;
+      pl.end = plant.push->end;
+      plant_tool_.reset(new Tool(pl.model, plant.push->frame));
       pl.tool = plant_tool_.get();
     }
-    max_velocity_ = item<double>(spec, "max_velocity");
+    max_velocity_ = positive(max_velocity, "Run", "max_velocity");
   }
+
+  // The controller state's size: theta_hat and the stabilizer's state.
+  int state_size() const { return controller_.nz; }
 
   // One control step, for the tests: (tau, lambda_hat, u_cs, S, e, condition, z_dot).
   nb::tuple step(const Vec &q, const Vec &v, const Vec &z, const Vec &q_d, const Vec &v_d,
                  const Vec &a_d) {
+    check_state("step", q, v, z);
+    same_size(q_d.size(), plant_.model.nq, "step", "q_d");
+    same_size(v_d.size(), plant_.model.nv, "step", "v_d");
+    same_size(a_d.size(), plant_.model.nv, "step", "a_d");
     Command cmd;
     Vec z_dot;
     try {
@@ -226,21 +302,39 @@ class Run {
 
   // One plant step under a held torque, for the tests: (q, v).
   nb::tuple advance(double t, const Vec &q, const Vec &v, const Vec &tau, double h) {
+    finite(t, "advance", "t");
+    positive(h, "advance", "h");
+    same_size(q.size(), plant_.model.nq, "advance", "q");
+    same_size(v.size(), plant_.model.nv, "advance", "v");
+    same_size(tau.size(), plant_.model.nv, "advance", "tau");
     Vec q_next, v_next;
     plant_.advance(t, q, v, tau, h, q_next, v_next);
     return nb::make_tuple(q_next, v_next);
   }
 
-  // The run: the loops of simulation._Loop.run_sampled and run_continuous.
+  // The run: the loops of finemotion.loop.run_sampled and simulate's continuous RK4 loop.
   // `desired` holds (q_d, v_d, a_d) per row: sampled, at times[::substeps]; continuous, at
   // times and then at times[:-1] + dt / 2.
   nb::dict run(const Vec &times, const Vec &q0, const Vec &v0, const Vec &z0, double h,
                int substeps, bool sampled, const RowMat &q_d, const RowMat &v_d,
                const RowMat &a_d) {
     const long n = times.size() - 1;
+    if (n < 1) refuse("run", "times must hold at least two instants");
+    for (long k = 0; k < n; ++k)
+      if (!(times[k + 1] > times[k])) refuse("run", "times must increase");
+    positive(h, "run", "h");
+    if (substeps < 1) refuse("run", "substeps must be >= 1, got " + std::to_string(substeps));
+    check_state("run", q0, v0, z0);
+    const long rows = sampled ? n / substeps + 1 : 2 * n + 1;
+    const long nq = plant_.model.nq, nv = plant_.model.nv;
+    if (q_d.rows() != rows || v_d.rows() != rows || a_d.rows() != rows || q_d.cols() != nq ||
+        v_d.cols() != nv || a_d.cols() != nv)
+      refuse("run", "the desired motion must have " + std::to_string(rows) + " rows of (" +
+                        std::to_string(nq) + ", " + std::to_string(nv) + ", " +
+                        std::to_string(nv) + ") entries");
     const Controller &c = controller_;
-    Log log(n + 1, plant_.model.nq, c.nv, c.nz, c.p, c.kind == 0 ? c.nv - c.m : c.nv,
-            c.kind == 0 ? c.m : 0);
+    const bool fine = c.law == Law::FineMotion;
+    Log log(n + 1, plant_.model.nq, c.nv, c.nz, c.p, fine ? c.nv - c.m : c.nv, fine ? c.m : 0);
     RunError error;
     bool failed = false;
     {
@@ -290,6 +384,12 @@ class Run {
   Controller controller_;
   std::unique_ptr<Tool> controller_tool_, plant_tool_;
   double max_velocity_ = 1e3;
+
+  void check_state(const char *owner, const Vec &q, const Vec &v, const Vec &z) const {
+    same_size(q.size(), plant_.model.nq, owner, "q");
+    same_size(v.size(), plant_.model.nv, owner, "v");
+    same_size(z.size(), controller_.nz, owner, "z");
+  }
 
   void check(double t, const Vec &v) const {
     // np.abs(v).max(): a NaN anywhere makes the speed NaN.
@@ -392,12 +492,17 @@ class Run {
 };
 
 // The tool point and the surface along a logged run: x, xdot, x_desired, theta and G.
-nb::dict measure(nb::handle robot_model, long frame, const nb::list &surface_spec,
+nb::dict measure(nb::handle robot_model, long frame, const std::vector<SurfaceLaw> &parts,
                  const RowMat &q, const RowMat &v, const RowMat &q_desired) {
-  Tool tool(model_of(robot_model), frame);
-  const bool with_surface = nb::len(surface_spec) > 0;
-  const Surface surface = with_surface ? surface_of(surface_spec) : Surface();
+  const Model model = model_of(robot_model);
+  check_frame(frame, model, "measure");
   const long n = q.rows();
+  if (q.cols() != model.nq || v.cols() != model.nv || q_desired.cols() != model.nq ||
+      v.rows() != n || q_desired.rows() != n)
+    refuse("measure", "q, v and q_desired must be (T, nq), (T, nv), (T, nq) with one T");
+  Tool tool(model, frame);
+  const bool with_surface = !parts.empty();
+  const Surface surface{parts};
   const int m = surface.dim();
   RowMat x(n, 3), xdot(n, 3), x_desired(n, 3), theta(n, m), G(n, 3 * m);
   bool singular = false;
@@ -433,6 +538,18 @@ nb::dict measure(nb::handle robot_model, long frame, const nb::list &surface_spe
   return out;
 }
 
+// Binds each struct of a family (a std::variant of them) under its Python name, with the
+// constructor its `Args` give: adding a struct to the variant binds it.
+template <class T, class... A>
+void bind_one(nb::module_ &m, std::tuple<A...> *) {
+  nb::class_<T>(m, T::name).def(nb::init<A...>());
+}
+
+template <class... T>
+void bind_all(nb::module_ &m, std::variant<T...> *) {
+  (bind_one<T>(m, static_cast<typename T::Args *>(nullptr)), ...);
+}
+
 }  // namespace
 }  // namespace finemotion_step
 
@@ -445,8 +562,51 @@ NB_MODULE(_step, m) {
   m.attr("EIGEN_VERSION") = std::to_string(EIGEN_WORLD_VERSION) + "." +
                             std::to_string(EIGEN_MAJOR_VERSION) + "." +
                             std::to_string(EIGEN_MINOR_VERSION);
+  bind_all(m, static_cast<StabilizerLaw *>(nullptr));
+  bind_all(m, static_cast<SurfaceLaw *>(nullptr));
+  nb::class_<Adaptation>(m, "Adaptation")
+      .def(nb::init<>())
+      .def_rw("Kd", &Adaptation::Kd)
+      .def_rw("Gamma", &Adaptation::Gamma)
+      .def_rw("theta0", &Adaptation::theta0)
+      .def_rw("consistent", &Adaptation::consistent)
+      .def_rw("consistency_inverse_period", &Adaptation::consistency_inverse_period)
+      .def_rw("robust", &Adaptation::robust)
+      .def_rw("dead_zone", &Adaptation::dead_zone)
+      .def_rw("leakage", &Adaptation::leakage)
+      .def_rw("e_modification", &Adaptation::e_modification);
+  nb::class_<FineMotionLaw>(m, "FineMotionController")
+      .def(nb::init<>())
+      .def_rw("adaptation", &FineMotionLaw::adaptation)
+      .def_rw("alpha", &FineMotionLaw::alpha)
+      .def_rw("lambda_d", &FineMotionLaw::lambda_d)
+      .def_rw("damping0", &FineMotionLaw::damping0)
+      .def_rw("q1", &FineMotionLaw::q1)
+      .def_rw("q2", &FineMotionLaw::q2)
+      .def_rw("adapts", &FineMotionLaw::adapts)
+      .def_rw("estimate", &FineMotionLaw::estimate)
+      .def_rw("stabilizer", &FineMotionLaw::stabilizer)
+      .def_rw("surface", &FineMotionLaw::surface)
+      .def_rw("delta", &FineMotionLaw::delta)
+      .def_rw("max_condition", &FineMotionLaw::max_condition)
+      .def_rw("frame", &FineMotionLaw::frame);
+  nb::class_<SlotineLiLaw>(m, "SlotineLiController")
+      .def(nb::init<>())
+      .def_rw("adaptation", &SlotineLiLaw::adaptation)
+      .def_rw("Lambda", &SlotineLiLaw::Lambda);
+  nb::class_<ComputedTorqueLaw>(m, "ComputedTorqueController")
+      .def(nb::init<>())
+      .def_rw("Kp", &ComputedTorqueLaw::Kp)
+      .def_rw("Kv", &ComputedTorqueLaw::Kv)
+      .def_rw("damping", &ComputedTorqueLaw::damping);
+  nb::class_<PushForce>(m, "Push").def(nb::init<const Vec &, double, double, long>());
+  nb::class_<FreePlantLaw>(m, "FreePlant")
+      .def(nb::init<>())
+      .def_rw("damping", &FreePlantLaw::damping)
+      .def_rw("push", &FreePlantLaw::push);
   nb::class_<Run>(m, "Run")
-      .def(nb::init<nb::handle, nb::handle, const nb::dict &>())
+      .def(nb::init<nb::handle, nb::handle, const FreePlantLaw &, const ControllerLaw &, double>())
+      .def_prop_ro("state_size", &Run::state_size)
       .def("step", &Run::step)
       .def("advance", &Run::advance)
       .def("run", &Run::run);

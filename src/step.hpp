@@ -7,6 +7,9 @@
 
 #include <pinocchio/multibody.hpp>
 
+#include "stabilizers.hpp"
+#include "surfaces.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
@@ -21,10 +24,7 @@ namespace finemotion_step {
 
 using Model = pinocchio::Model;
 using Data = pinocchio::Data;
-using Vec = Eigen::VectorXd;
-using Mat = Eigen::MatrixXd;
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using Vec3 = Eigen::Vector3d;
 using Matrix6x = pinocchio::Data::Matrix6x;
 // Pinocchio's library holds its algorithms instantiated for these argument types: a call
 // with them compiles to a call into the library (the one pin's bindings make), not to a
@@ -34,92 +34,6 @@ using In = Eigen::Ref<const Vec>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kPseudoInertiaFloor = 1e-6;  // _consistent.PSEUDO_INERTIA_FLOOR
-
-// ------------------------------------------------------------------ how a run ends
-
-// What stopped a run, for finemotion/_compiled.py to raise the matching Python error.
-struct RunError {
-  std::string kind;  // "diverged", "singular", "indefinite", "surface"
-  double value = kNaN;  // speed, condition number or smallest pivot
-  Vec q;
-  double time = kNaN;
-  Vec pivots;
-  Vec3 x = Vec3::Zero();
-  int component = -1;
-  std::string reason;
-
-  RunError() = default;
-  RunError(std::string kind_, double value_, Vec q_ = Vec())
-      : kind(std::move(kind_)), value(value_), q(std::move(q_)) {}
-};
-
-// ------------------------------------------------------------------ surfaces
-
-// One member of finemotion.surfaces (m = 1), as evaluate_rate computes it.
-struct SurfacePart {
-  int kind = 0;  // 0 plane, 1 sphere, 2 cylinder, 3 wave
-  Vec3 point = Vec3::Zero(), normal = Vec3::Zero();
-  double radius = 0.0, amplitude = 0.0, kx = 0.0, ky = 0.0, height = 0.0;
-  Eigen::Matrix3d projector = Eigen::Matrix3d::Zero();
-};
-
-struct Surface {
-  std::vector<SurfacePart> parts;
-  int dim() const { return static_cast<int>(parts.size()); }
-
-  // theta (m), G (m, 3) and, when xdot is given, Hess @ xdot (m, 3).
-  void evaluate(const Vec3 &x, const Vec3 *xdot, Vec &theta, Mat &G, Mat &HX) const {
-    for (int i = 0; i < dim(); ++i) {
-      const SurfacePart &s = parts[i];
-      switch (s.kind) {
-        case 0: {
-          theta[i] = s.normal.dot(x - s.point);
-          G.row(i) = s.normal.transpose();
-          if (xdot) HX.row(i).setZero();
-          break;
-        }
-        case 1:
-        case 2: {
-          Vec3 d = x - s.point;
-          if (s.kind == 2) d = (s.projector * d).eval();
-          const double rho = std::sqrt(d.dot(d));
-          if (rho < 1e-12) {
-            RunError e("surface", kNaN);
-            e.x = x;
-            e.component = i;
-            e.reason = s.kind == 1 ? "the point is at the sphere's centre"
-                                   : "the point is on the cylinder's axis";
-            throw e;
-          }
-          const Vec3 u = d / rho;
-          theta[i] = rho - s.radius;
-          G.row(i) = u.transpose();
-          if (xdot) {
-            const Vec3 along = s.kind == 1 ? Vec3(*xdot) : Vec3(s.projector * (*xdot));
-            HX.row(i) = ((along - u * u.dot(*xdot)) / rho).transpose();
-          }
-          break;
-        }
-        default: {  // wave
-          const double A = s.amplitude, kx = s.kx, ky = s.ky;
-          const double sx = std::sin(kx * x[0]), cx = std::cos(kx * x[0]);
-          const double sy = std::sin(ky * x[1]), cy = std::cos(ky * x[1]);
-          theta[i] = x[2] - s.height - A * sx * cy;
-          G(i, 0) = -A * kx * cx * cy;
-          G(i, 1) = A * ky * sx * sy;
-          G(i, 2) = 1.0;
-          if (xdot) {
-            Eigen::Matrix3d H;
-            H << A * kx * kx * sx * cy, A * kx * ky * cx * sy, 0.0,  //
-                A * kx * ky * cx * sy, A * ky * ky * sx * cy, 0.0,   //
-                0.0, 0.0, 0.0;
-            HX.row(i) = (H * (*xdot)).transpose();
-          }
-        }
-      }
-    }
-  }
-};
 
 // ------------------------------------------------------------------ the tool point
 
@@ -142,72 +56,6 @@ struct Tool {
   Vec3 position(const Vec &q);
 
   void velocity(const Vec &q, const Vec &v, Vec3 &x, Vec3 &xdot);
-};
-
-// ------------------------------------------------------------------ stabilizers
-
-struct Stabilizer {
-  int kind = 0;  // 0 none, 1 baumgarte, 2 pid, 3 sliding mode, 4 sampled sliding mode
-  double kp = 0, ki = 0, kd = 0;               // baumgarte (kd = a + b, kp = a b), pid
-  double a = 0, b = 0, nu = 0, inverse_layer = 0;  // sliding modes
-  double compensation = 0, period = 0, inverse_period = 0;
-  int delay = 0;
-  int state_size = 0;  // per component
-
-  // u (m) and the state's rate.
-  void evaluate(const Vec &phi, const Vec &phi_dot, const Vec &state, Vec &u, Vec &rate) const {
-    const long m = phi.size();
-    switch (kind) {
-      case 0:
-        u = 0.0 * phi;
-        rate = state;
-        return;
-      case 1:
-        u = -kd * phi_dot - kp * phi;
-        rate = state;
-        return;
-      case 2:
-        u = -kp * phi - ki * state - kd * phi_dot;
-        rate = phi;
-        return;
-      case 3: {
-        u.resize(m);
-        for (long i = 0; i < m; ++i) {
-          const double s = (phi_dot[i] + nu * phi[i]) * inverse_layer;
-          const double sat = s < -1.0 ? -1.0 : (s > 1.0 ? 1.0 : s);
-          u[i] = -a * phi_dot[i] - b * sat;
-        }
-        rate = state;
-        return;
-      }
-      default: {
-        // (phi_dot_m[k-1], u[k-1], ..., u[k-1-d]) per component.
-        Vec d_hat(m), p = phi, pd = phi_dot;
-        for (long i = 0; i < m; ++i) {
-          const double cause = state[(1 + delay) * m + i];
-          const double value = (phi_dot[i] - state[i]) * inverse_period - cause;
-          d_hat[i] = std::min(std::max(value, -b), b);
-        }
-        for (int j = delay; j > 0; --j) {
-          for (long i = 0; i < m; ++i) {
-            const double acceleration = state[m + (j - 1) * m + i] + compensation * d_hat[i];
-            p[i] += period * pd[i] + 0.5 * period * period * acceleration;
-            pd[i] += period * acceleration;
-          }
-        }
-        u.resize(m);
-        for (long i = 0; i < m; ++i) {
-          const double s = (pd[i] + nu * p[i]) * inverse_layer;
-          u[i] = -a * pd[i] - b * std::min(std::max(s, -1.0), 1.0) - compensation * d_hat[i];
-        }
-        Vec fresh(state.size());
-        fresh.head(m) = phi_dot;
-        fresh.segment(m, m) = u;
-        if (delay) fresh.segment(2 * m, delay * m) = state.segment(m, delay * m);
-        rate = (fresh - state) * inverse_period;
-      }
-    }
-  }
 };
 
 // ------------------------------------------------------------------ consistent projection
@@ -305,8 +153,10 @@ struct Command {
 
 // ------------------------------------------------------------------ the controllers
 
+enum class Law { FineMotion, SlotineLi, ComputedTorque };
+
 struct Controller {
-  int kind = 0;  // 0 fine motion, 1 Slotine-Li, 2 computed torque
+  Law law = Law::ComputedTorque;
   Model model;
   Data data;
   bool nq_is_nv = true;
@@ -346,9 +196,14 @@ struct Controller {
 
   void step(const Vec &q, const Vec &v, const Vec &z, const Vec &q_d, const Vec &v_d,
             const Vec &a_d, Command &cmd, Vec &z_dot) {
-    if (kind == 0) return fine_motion(q, v, z, q_d, v_d, a_d, cmd, z_dot);
-    if (kind == 1) return slotine_li(q, v, z, q_d, v_d, a_d, cmd, z_dot);
-    return computed_torque(q, v, z, q_d, v_d, a_d, cmd, z_dot);
+    switch (law) {
+      case Law::FineMotion:
+        return fine_motion(q, v, z, q_d, v_d, a_d, cmd, z_dot);
+      case Law::SlotineLi:
+        return slotine_li(q, v, z, q_d, v_d, a_d, cmd, z_dot);
+      case Law::ComputedTorque:
+        return computed_torque(q, v, z, q_d, v_d, a_d, cmd, z_dot);
+    }
   }
 
   void computed_torque(const Vec &q, const Vec &v, const Vec &z, const Vec &q_d, const Vec &v_d,

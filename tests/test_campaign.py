@@ -114,7 +114,22 @@ def test_conditions_are_drawn_from_their_index(tmp_path):
     ]
     assert len(runs) == 10
     assert runs[2].values == again.condition(1)
-    assert runs[2].scenario["truth"]["link_scales"] == again.condition(1)["truth.link_scales"]
+    assert (
+        runs[2].scenario.values["truth"]["link_scales"] == again.condition(1)["truth.link_scales"]
+    )
+
+
+def test_a_study_runs_some_of_its_conditions_with_the_same_fingerprint(tmp_path):
+    campaign = load_study(small(tmp_path, samples=5))
+    some = campaign.select_conditions([3, 1])
+    assert some.conditions() == [1, 3]  # in the study's order
+    assert some.fingerprint("x") == campaign.fingerprint("x")  # the same question
+    assert [r.condition for r in some.runs()] == [1, 1, 3, 3]
+    assert some.condition(3) == campaign.condition(3)
+    with pytest.raises(fm.ConfigError, match=r"conditions must be some of 0..4, got 7"):
+        campaign.select_conditions([1, 7])
+    with pytest.raises(fm.ConfigError, match=r"conditions must be some of 1, 3, got 0"):
+        some.select_conditions([0])
 
 
 def test_shipped_campaign_is_the_papers_claim():
@@ -268,8 +283,9 @@ def test_the_local_pool_opens_no_port_and_leaves_no_worker(tmp_path):
 
 def test_a_failing_or_diverging_condition_is_a_row(tmp_path):
     wrong_size = '"gains.Kd" = { choice = [[50.0, 10.0, 3.0], [50.0, 10.0]] }'
+    refused = load_study(small(tmp_path, samples=8, extra=wrong_size))  # reading loads no arm
     with pytest.raises(fm.ConfigError, match=r"'Kd' has 3 entries.*drawn: gains.Kd"):
-        load_study(small(tmp_path, samples=8, extra=wrong_size))  # every condition, at load
+        run_study(refused, executor="serial", progress=False)  # every condition, before any run
     extra = (
         '"start.along" = { choice = [0.0, 5.0] }\n'  # 5 m: the arm cannot reach its start
         '"gains.poles" = { choice = [[-240.0, -250.0], [-1e9, -1.1e9]] }'
@@ -312,7 +328,7 @@ def test_a_failing_or_diverging_condition_is_a_row(tmp_path):
     )
     bad = small(tmp_path, samples=8, extra='"gains.Kd" = { choice = [[50.0, 10.0, 3.0]] }')
     with pytest.raises(fm.ConfigError, match="'Kd' has 3 entries; planar_2dof needs 2"):
-        load_study(bad)
+        fm.studies.check_runs(load_study(bad))
 
 
 @pytest.mark.slow
@@ -647,6 +663,81 @@ def test_a_stored_campaign_report_is_rewritten_from_its_table(tmp_path):
     result.table.to_csv(tmp_path / "results.csv", index=False)
     again = read_campaign_result(tmp_path, load_study(name))
     assert again.rates() == result.rates()
+
+
+RERUN = {
+    "paper_claim": (0, 1, 2),
+    "paper_claim_continuous": (0, 1, 2),
+    "paper_claim_realistic": (2, 150, 450),  # the paper's arm: alone, alone, with the preset
+}
+"""The stored conditions rerun: the first of each campaign (the cheapest: the paper's arm),
+each with a different effect in the realistic one, none with a run that diverged."""
+
+AMPLIFYING = {
+    "paper_claim": {"fine_motion_sliding"},
+    "paper_claim_continuous": set(),
+    "paper_claim_realistic": {"fine_motion_sliding", "fine_motion_predicted_observer_robust"},
+}
+"""The runs that amplify rounding: the paper's sliding mode sampled at 1-2 ms chatters, and
+the robust adaptation's dead zone switches on a threshold. Under the arithmetic of another
+machine (tests/perturbed_arithmetic.py: OpenBLAS's Haswell or SSE kernels, numpy's AVX2 or
+baseline SIMD) their metrics move by up to 40 %, those of every other run by at most 2e-8."""
+
+REL = 1e-6
+"""Floats of the other runs: within a relative 1e-6 of the stored ones (50 times the largest
+change another machine's arithmetic gave), and ``1e-12`` absolute about zero."""
+
+
+def _stored_rows(name):
+    frame = pd.read_parquet(STORED_CAMPAIGNS / name / "results.parquet")
+    frame = frame[frame["condition"].isin(RERUN[name])]
+    rows = {}
+    for r in frame.to_dict("records"):
+        rows[(int(r["condition"]), r["controller"])] = {
+            k: None if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()
+        }
+    return rows
+
+
+def _near(a, b):
+    return a is not None and b is not None and math.isclose(a, b, rel_tol=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.parametrize("name", list(RERUN))
+def test_stored_rows_rerun_identically(name):
+    """A few stored conditions of each shipped campaign, run again, give the stored rows: the
+    same statuses and verdicts, and the same numbers to the precision another machine keeps
+    (the verdict of a run that amplifies rounding only where it is far from a tie)."""
+    campaign = load_study(name).select_conditions(list(RERUN[name]))
+    stored = _stored_rows(name)
+    result = run_study(campaign, executor="serial", progress=False)
+    assert [(r["condition"], r["controller"]) for r in result.rows] == list(stored)
+    for row in result.rows:
+        old = stored[(row["condition"], row["controller"])]
+        where = (name, row["condition"], row["controller"])
+        # The table has a column for every task's drawn values, empty where not drawn.
+        assert set(row) <= set(old), where
+        assert all(old[k] is None for k in set(old) - set(row)), where
+        assert row["status"] == old["status"], where
+        band, bound = old["band_m"], old["tracking_bound_m"]
+        if row["controller"] in AMPLIFYING[name]:
+            # Only a verdict no chatter can turn: every metric far from its threshold.
+            error = old["band_error_m"]
+            if error is not None and not 0.5 * band <= error <= 2.0 * band:
+                assert row["success"] == old["success"], where
+            continue
+        for key, value in row.items():
+            if key in ("reason", "message"):  # words around the numbers compared below
+                continue
+            if isinstance(old[key], float) and value is not None:
+                assert math.isclose(value, old[key], rel_tol=REL, abs_tol=1e-12), (*where, key)
+            elif key == "success":
+                tie = _near(row["band_error_m"], band) or _near(row["tracking_error_m"], bound)
+                assert tie or value == old[key], where
+            else:
+                assert value == old[key], (*where, key)
 
 
 # ---------------------------------------------------------------- bounded executors

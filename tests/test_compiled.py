@@ -8,16 +8,18 @@ logged array; a run it does not cover takes the Python path and says why.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
 import sysconfig
+import warnings
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import REPO, line_constraint, load, task_of
+from helpers import FRICTION, REPO, line_constraint, load, task_of
 from quoting import same_output
 
 import finemotion as fm
@@ -91,7 +93,9 @@ STABILIZERS = {
     "sampled_sliding_mode_delay": lambda T: fm.SampledSlidingModeStabilizer(
         10.0, 50.0, 10.0, T, delay_periods=2
     ),
+    "super_twisting": lambda T: fm.SuperTwistingStabilizer.design(T),
 }
+"""One entry per stabilizer kind at least (`test_every_kind_has_a_compiled_form_tested`)."""
 
 FINE_MOTION_OPTIONS = {
     "designed": {},
@@ -311,6 +315,58 @@ def test_the_robots_run_the_same(tasks):
         assert python.status == "completed", name
 
 
+SHIPPED = (
+    "paper_mirror",
+    "paper_unknown_camera",
+    "panda_table_slide",
+    "panda_pillar_nozzle",
+    "ur5_dome_camera",
+    "ur5_wavy_panel",
+)
+"""Every shipped scenario that runs one task (paper_study is paper_mirror's study)."""
+
+
+def _scenario_runs_the_same(scenario, setup, duration):
+    controller = build_controller("fine_motion", scenario, setup)
+    plant = build_plant(scenario, setup)
+    values = scenario.values[""]
+    python, _ = _both(
+        plant,
+        controller,
+        duration=duration,
+        dt=values["dt"],
+        q0=setup.q0,
+        control_period=values["control_period"],
+    )
+    return python
+
+
+@pytest.mark.numerics
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_scenario_runs_the_same(name):
+    scenario = load_study(name).scenario
+    if (
+        scenario.values["hardware"]["preset"] is not None
+        or scenario.values[""]["control_period"] is None
+    ):
+        scenario = scenario.with_changes({"control_period": 1e-3})
+    python = _scenario_runs_the_same(scenario, build_setup(scenario), 0.1)
+    assert python.status == "completed", name
+
+
+@pytest.mark.numerics
+@pytest.mark.slow
+def test_every_zoo_arm_runs_the_same(tmp_path_factory):
+    for arm in ZOO_ARMS:
+        with warnings.catch_warnings():
+            if arm.name in FRICTION:  # its URDF's friction, which no plant models: said once
+                warnings.simplefilter("ignore", fm.UnmodelledFrictionWarning)
+            scenario, setup = _zoo_setup(tmp_path_factory, arm.name)
+        python = _scenario_runs_the_same(scenario, setup, 0.05)
+        assert python.status == "completed", arm.name
+
+
 def _paper_runs(setup, controller, *, duration):
     """`_both` on the paper arm's task, sampled at 1 kHz."""
     plant = fm.FreePlant(setup.true_arm)
@@ -351,6 +407,192 @@ def test_a_singular_decomposition_ends_the_same():
     python, _ = _paper_runs(setup, controller, duration=0.2)
     assert python.status == "singular"
     assert python.t.size == 0
+
+
+# ---------------------------------------------------------------------- the contract
+
+
+def test_every_kind_has_a_compiled_form_tested():
+    # Adding a stabilizer means its class, its struct and an entry in STABILIZERS above.
+    from finemotion.stabilizers import KINDS
+
+    tested = {make(1e-3).kind for make in STABILIZERS.values()}
+    assert set(KINDS) == tested
+    for kind, cls in KINDS.items():
+        assert cls.kind == kind
+        assert "compiled" in vars(cls), kind  # declared beside its law, not inherited
+
+
+@pytest.mark.parametrize("make", list(STABILIZERS.values()), ids=list(STABILIZERS))
+def test_a_built_stabilizer_cannot_change(make):
+    stabilizer = make(1e-3)
+    for name in [f.name for f in dataclasses.fields(stabilizer) if f.init] or ["kind"]:
+        with pytest.raises(
+            fm.errors.ImmutableError, match=rf"{name}.* cannot change after it is built"
+        ):
+            setattr(stabilizer, name, 3)
+    if dataclasses.fields(stabilizer):
+        name = dataclasses.fields(stabilizer)[0].name
+        changed = dataclasses.replace(stabilizer, **{name: 2.0 * getattr(stabilizer, name) + 1})
+        assert changed.describe() != stabilizer.describe()
+
+
+def test_surfaces_and_pushes_cannot_change():
+    for surface, name in (
+        (fm.PlaneSurface([0, 0, 0], [0, 0, 1]), "_normal"),
+        (fm.SphereSurface([0, 0, 0], 0.3), "_radius"),
+        (fm.CylinderSurface([0, 0, 0], [0, 0, 1], 0.1), "_radius"),
+        (fm.WaveSurface(amplitude=0.01, wavelength_x=0.2, wavelength_y=0.3), "amplitude"),
+    ):
+        before = surface.value([0.1, 0.2, 0.3])
+        with pytest.raises(fm.errors.ImmutableError, match="cannot change after it is built"):
+            setattr(surface, name, 5.0)
+        np.testing.assert_array_equal(surface.value([0.1, 0.2, 0.3]), before)
+    push = fm.Push([1.0, 0.0, 0.0], 0.0, 1.0)
+    with pytest.raises(fm.errors.ImmutableError, match=r"Push\.force cannot change"):
+        push.force = np.zeros(2)  # the issue's probe: a 2-vector the compiled path ignored
+    with pytest.raises(ValueError, match="read-only"):
+        push.force[0] = 5.0
+
+
+def test_the_issues_probes_no_longer_split_the_two_paths():
+    # A changed gain used to split the paths (Python kept its cached gains, the compiled
+    # step rebuilt from describe()), a changed delay to write out of bounds: both are
+    # refused now, and the changed stabilizer is a new object that both paths read.
+    task = task_of("paper_mirror")
+    setup = task.setup
+    stab = fm.BaumgarteStabilizer(20.0, 30.0)
+    with pytest.raises(fm.errors.ImmutableError):
+        stab.a = 1.0
+    sampled = fm.SampledSlidingModeStabilizer(10.0, 50.0, 10.0, 1e-3)
+    with pytest.raises(fm.errors.ImmutableError):
+        sampled.delay_periods = 3
+    changed = dataclasses.replace(stab, a=1.0, b=5.0)
+    law = fm.FineMotionController(
+        setup.model, task.constraint, task.trajectory, control_period=1e-3, stabilizer=changed
+    )
+    python, worst = _paper_runs(setup, law, duration=0.3)
+    assert python.status == "completed"
+    assert python.config["controller"]["stabilizer"] == {"name": "baumgarte", "a": 1.0, "b": 5.0}
+    assert worst > 0.0
+
+
+def test_a_law_overridden_without_its_compiled_form_takes_the_python_path():
+    class Softer(fm.BaumgarteStabilizer):
+        def evaluate(self, phi, phi_dot, state):
+            u, rate = super().evaluate(phi, phi_dot, state)
+            return 0.5 * u, rate
+
+    class Rounder(fm.PlaneSurface):
+        def evaluate(self, x):
+            return super().evaluate(x)
+
+    task = task_of("paper_mirror")
+    setup = task.setup
+    law = fm.FineMotionController(
+        setup.model,
+        task.constraint,
+        task.trajectory,
+        control_period=1e-3,
+        stabilizer=Softer(20.0, 30.0),
+    )
+    assert law.stabilizer.compiled() is None
+    assert fm.BaumgarteStabilizer(20.0, 30.0).compiled() is not None
+    plant = fm.FreePlant(setup.true_arm)
+    compiled, why = _compiled.compiled_run(
+        plant, law, integrator="rk4", hardware=None, max_velocity=1e3
+    )
+    assert compiled is None
+    assert why == "the stabilizer Softer has no compiled form"
+    assert Rounder([1.2, 0, 0], [-1, 0, 0]).compiled() is None
+
+
+def _compiled_paper_run(stabilizer=None):
+    task = task_of("paper_mirror")
+    setup = task.setup
+    law = fm.FineMotionController(
+        setup.model, task.constraint, task.trajectory, control_period=1e-3, stabilizer=stabilizer
+    )
+    plant = fm.FreePlant(setup.true_arm)
+    return setup, law, plant, law.compiled(), plant.compiled()
+
+
+def test_an_unknown_kind_is_an_error_in_the_extension():
+    step = _compiled._STEP
+    setup, _, _, form, plant_form = _compiled_paper_run()
+    with pytest.raises(TypeError):
+        form.stabilizer = object()  # not one of the stabilizers the extension knows
+    with pytest.raises(TypeError):
+        form.surface = [fm.SphereSurface([0, 0, 0], 1.0)]  # a Python surface, not a struct
+    with pytest.raises(TypeError):
+        step.Run(setup.true_arm.model, setup.model.model, plant_form, object(), 1e3)
+    with pytest.raises(TypeError):
+        step.Run(setup.true_arm.model, setup.model.model, {"damping": [0.0, 0.0]}, form, 1e3)
+
+
+def _refused(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_the_extension_checks_every_size_and_value_it_receives():
+    step = _compiled._STEP
+    setup, law, _, form, plant_form = _compiled_paper_run()
+    arm, belief = setup.true_arm.model, setup.model.model
+
+    def run_with(**changes):
+        f = law.compiled()
+        for key, value in changes.items():
+            target = f.adaptation if key in ("Kd", "Gamma", "theta0") else f
+            setattr(target, key, value)
+        return step.Run(arm, belief, plant_form, f, 1e3)
+
+    _refused(lambda: run_with(Kd=np.ones(3)), "Kd must have 2 entries")
+    _refused(lambda: run_with(Kd=np.array([1.0, np.nan])), r"Kd\[1\] must be finite")
+    _refused(lambda: run_with(Gamma=np.ones(5)), "Gamma must have 22 entries")
+    _refused(lambda: run_with(theta0=np.ones(12)), "theta0 has 12 parameters, the model 22")
+    _refused(lambda: run_with(q2=[2]), "must split the 2 velocity indices")
+    _refused(lambda: run_with(q1=[0], q2=[0]), "must split the 2 velocity indices")
+    _refused(lambda: run_with(alpha=np.ones(2)), "alpha must have 1 entries")
+    _refused(lambda: run_with(frame=10_000), "frame 10000 is not a frame")
+    _refused(lambda: run_with(surface=[]), "the surface has 0 components")
+    _refused(
+        lambda: step.SampledSlidingModeStabilizer(10, 50, 10, 1e-3, 0.1, 1.0, -1),
+        "delay_periods must be >= 0",
+    )
+    _refused(lambda: step.BaumgarteStabilizer(0.0, 1.0), "a must be > 0")
+    _refused(
+        lambda: step.PlaneSurface(np.zeros(3), np.array([0.0, 0.0, 2.0])),
+        "normal must be a unit vector",
+    )
+    _refused(lambda: step.Push(np.array([1.0, 2.0]), 0.0, 1.0, 0), "force must have 3 entries")
+    kernel = step.Run(arm, belief, plant_form, form, 1e3)
+    s = law.trajectory.evaluate(0.1)
+    z = law.init()
+    _refused(lambda: kernel.step(s.q[:1], s.v, z, s.q, s.v, s.a), "q has 1 entries, expected 2")
+    _refused(lambda: kernel.step(s.q, s.v, z[:-1], s.q, s.v, s.a), "z has .* expected")
+    _refused(lambda: kernel.advance(0.0, s.q, s.v, np.ones(3), 1e-3), "tau has 3 entries")
+    _refused(lambda: kernel.advance(0.0, s.q, s.v, np.ones(2), -1e-3), "h must be > 0")
+    times = np.arange(11) * 5e-4
+    desired = law.trajectory.sample(times[::2])
+    _refused(
+        lambda: kernel.run(times, s.q, s.v, z, 5e-4, 2, True, desired.q[:3], desired.v, desired.a),
+        "the desired motion must have 6 rows",
+    )
+    _refused(
+        lambda: kernel.run(times, s.q, s.v, z, 5e-4, 0, True, desired.q, desired.v, desired.a),
+        "substeps must be >= 1",
+    )
+    # The issue's crash: a stabilizer with 3 periods of delay given a state sized for none
+    # (it wrote out of bounds and aborted the process): refused, sizes checked.
+    delayed = law.compiled()
+    delayed.stabilizer = step.SampledSlidingModeStabilizer(10, 50, 10, 1e-3, 0.1, 1.0, 3)
+    kernel = step.Run(arm, belief, plant_form, delayed, 1e3)
+    assert kernel.state_size == law.init().size + 3
+    _refused(
+        lambda: kernel.run(times, s.q, s.v, z, 5e-4, 2, True, desired.q, desired.v, desired.a),
+        "z has",
+    )
 
 
 # ---------------------------------------------------------------------- what it does not cover

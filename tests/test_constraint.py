@@ -167,8 +167,34 @@ def test_choose_partition_picks_the_best_conditioned_joint(paper):
     worst = c.partition_conditions(configurations)
     assert worst[(1,)] > 100 * worst[(0,)]
     assert c.choose_partition(configurations) == (0,)
-    assert c.q1_indices == (1,)
-    assert c.q2_indices == (0,)
+    assert c.partition is None  # choosing changes nothing: the chosen one is a new constraint
+    chosen = c.with_partition(c.choose_partition(configurations))
+    assert (chosen.q1_indices, chosen.q2_indices) == ((1,), (0,))
+    assert (chosen.surface, chosen.delta, chosen.robot) == (c.surface, c.delta, c.robot)
+    with pytest.raises(fm.ConfigError, match="no partition yet"):
+        _ = c.q1_indices
+
+
+def test_a_controller_or_a_plan_never_changes_the_constraint_it_was_given(paper):
+    # The probe: a controller built on a constraint without a partition used to fix
+    # one on the caller's object, which a second controller on another trajectory inherited.
+    c = fm.Constraint(paper, MIRROR, 0.001)
+    path = fm.slide_on_plane(MIRROR, 0.001, [1.199, 0, -0.2], [0, 0, 1], speed=0.16, ramp_time=0.5)
+    planned = fm.plan_on_surface(c, path, duration=1.0, q_guess=[-0.88, 1.67])
+    assert c.partition is None
+    assert planned.task.partition == (1,)
+    first = fm.FineMotionController(paper, c, planned, control_period=1e-3)
+    assert c.partition is None
+    assert first.constraint.partition == planned.task.partition
+    # Another trajectory, held where joint 1 is the better q2: its controller chooses its
+    # own, and the first keeps the plan's.
+    q = fm.Constraint(paper, MIRROR, 0.001).project(np.array([0.3, 1.0]))  # on the surface
+    still = fm.SampledJointTrajectory(paper, np.linspace(0.0, 1.0, 6), np.tile(q, (6, 1)))
+    second = fm.FineMotionController(paper, c, still, control_period=1e-3)
+    assert c.choose_partition([q]) == (0,)
+    assert second.constraint.partition == (0,)
+    assert first.constraint.partition == (1,)
+    assert c.partition is None
 
 
 def test_named_partition_and_singular_decomposition(paper):

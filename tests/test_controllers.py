@@ -88,7 +88,7 @@ def test_fine_motion_step_is_the_papers_law(which, paper_task, panda_task, panda
         task.robot,
         task.constraint.surface,
         task.constraint.delta,
-        partition=task.constraint.partition,
+        partition=controller.constraint.partition,  # the controller's own
     )
     q1, q2 = list(c.q1_indices), list(c.q2_indices)
     cfg = controller.config

@@ -5,7 +5,8 @@ Hypothesis mutates the shipped scenario and campaign files: a key removed, a val
 by one of another type or size, an unknown key, a key of another kind (a radius on a plane,
 a raster's lines on a slide, a stabilizer gain without a kind), tables and lists nested
 hundreds deep, lists of 300,000 entries, drawn conditions out of their key's range. The
-parse-level test parses each mutant; one that parses must hold every key it gives, each read
+parse-level test parses each mutant and lists its runs (every condition checked on its arm,
+as before any run); one that passes must hold every key it gives, each read
 by the factory, and a changed scenario changes the study's definition. The run-level test
 builds and simulates a smaller set for a few control periods. Nothing may escape but a
 :class:`~finemotion.FinemotionError`.
@@ -33,7 +34,8 @@ from finemotion.studies import (
     list_studies,
 )
 from finemotion.studies.build import build_path, build_surface
-from finemotion.studies.schema import _SECTIONS, Scenario
+from finemotion.studies.schema import Scenario
+from finemotion.studies.sections import SECTIONS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -43,13 +45,13 @@ else:  # pragma: no cover
 FILES = {name: tomllib.loads(path.read_text()) for name, path in list_studies().items()}
 SOURCES = dict(list_studies())
 FUZZ_SAMPLES = 2
-"""The conditions a campaign mutant draws (per task): each is checked at load (the shipped
-campaigns' full load is timed in test_schema_strict)."""
+"""The conditions a campaign mutant draws (per task): each is checked before any run."""
 for _data in FILES.values():
     if "samples" in _data:
         _data["samples"] = FUZZ_SAMPLES
-    for _task in _data.get("tasks", {}).values():
-        _task["samples"] = FUZZ_SAMPLES
+    for _table in (*_data.get("tasks", {}).values(), *_data.get("shared", {}).values()):
+        if "samples" in _table:  # a task's own, or that of the shared table it extends
+            _table["samples"] = FUZZ_SAMPLES
 ORIGINALS = {
     name: fm.studies.parse_study(data, source=SOURCES[name]) for name, data in FILES.items()
 }
@@ -68,7 +70,7 @@ values = st.one_of(
     st.lists(st.lists(numbers, max_size=4), max_size=4),
     st.dictionaries(st.text(max_size=6), scalars, max_size=3),
 )
-SECTION_KEYS = {section: sorted(keys) for section, keys in _SECTIONS.items() if section}
+SECTION_KEYS = {section: sorted(keys) for section, keys in SECTIONS.items() if section}
 """Every key of each section: one of another kind must be refused, never ignored."""
 VALID = {
     "length": 0.3,
@@ -143,7 +145,7 @@ def mutants(draw: st.DrawFn) -> tuple[str, dict[str, Any]]:
             section = draw(st.sampled_from(sorted(SECTION_KEYS)))
             table = _section_of(data, section)
             key = draw(st.sampled_from(SECTION_KEYS[section]))
-            valid = VALID.get(_SECTIONS[section][key][0], _SECTIONS[section][key][2])
+            valid = VALID.get(SECTIONS[section][key][0], SECTIONS[section][key][2])
             table[key] = draw(
                 st.one_of(
                     st.just(valid),  # a value the key takes: only its kind can refuse it
@@ -189,10 +191,18 @@ def mutants(draw: st.DrawFn) -> tuple[str, dict[str, Any]]:
 
 def _section_of(data: dict[str, Any], section: str) -> dict[str, Any]:
     """The mutant's own ``[section]`` (merged over a campaign's base scenario; a task's
-    [set] changes its scenario), a new table where a mutation broke the way to it."""
+    [set] changes its scenario, or that of the [shared] table it extends, which gives the
+    base's changes), a new table where a mutation broke the way to it."""
     owner = data
     tasks = data.get("tasks")
     if isinstance(tasks, dict) and tasks and isinstance(task := next(iter(tasks.values())), dict):
+        shared = data.get("shared")
+        seen: set[str] = set()  # each shared table once: a chain that loops ends
+        while isinstance(shared, dict) and isinstance(name := task.get("extends"), str):
+            if name in seen or not isinstance(shared.get(name), dict):
+                break
+            seen.add(name)
+            task = shared[name]
         if not isinstance(task.get("set"), dict):
             task["set"] = {}
         owner = task["set"]
@@ -281,6 +291,7 @@ def test_every_mutation_of_a_shipped_file_is_refused_or_means_what_it_says(mutan
     name, data = mutant
     try:
         study = fm.studies.parse_study(data, source=SOURCES[name])
+        runs = fm.studies.check_runs(study)  # every condition, on its arm: before any run
     except fm.FinemotionError as e:
         message = str(e)
         assert len(message) <= MAX_MESSAGE, message[:300]
@@ -292,9 +303,8 @@ def test_every_mutation_of_a_shipped_file_is_refused_or_means_what_it_says(mutan
     original = ORIGINALS[name]
     if study.scenario.raw != original.scenario.raw:
         assert study.fingerprint("0") != original.fingerprint("0")
-    for run in list(study.runs())[:: max(1, len(study.controllers))][:4]:
-        scenario = study.run_scenario(run)  # every condition parses, as check() promised
-        _holds_every_key_it_gives(scenario)
+    for run in runs[:: max(1, len(study.controllers))][:4]:
+        _holds_every_key_it_gives(run.scenario)
 
 
 def _holds_every_key_it_gives(scenario: Scenario) -> None:
@@ -373,7 +383,7 @@ def _build_and_run(name, data):
     study = fm.studies.parse_study(data, source=SOURCES[name])
     short = _short(study) or study
     run = next(iter(short.runs()))
-    scenario = short.run_scenario(run)
+    scenario = run.scenario
     setup = build_setup(scenario)
     controller = build_controller(run.kind, scenario, setup)
     plant = build_plant(scenario, setup)

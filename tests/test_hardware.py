@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
+import pickle
+import re
 import sys
 
 import numpy as np
@@ -194,6 +198,53 @@ def test_a_run_through_the_hardware_logs_what_the_controller_saw(paper_task):
     assert r.config["hardware"]["delay_periods"] == 1
 
 
+def test_a_hardware_never_changes_and_says_how_to_build_another():
+    panda = hardware_preset("panda")[1]
+    with pytest.raises(
+        fm.ImmutableError,
+        match=re.escape(
+            "Hardware.delay_periods cannot change after it is built: build a new one, e.g. "
+            "dataclasses.replace(obj, delay_periods=3)"
+        ),
+    ) as caught:
+        panda.delay_periods = 3
+    assert (caught.value.owner, caught.value.name, caught.value.value) == (
+        "Hardware",
+        "delay_periods",
+        3,
+    )
+    assert isinstance(caught.value, AttributeError)
+    assert isinstance(caught.value, dataclasses.FrozenInstanceError)
+    with pytest.raises(fm.ImmutableError, match=r"Hardware.seed cannot be deleted"):
+        del panda.seed
+    with pytest.raises(fm.ImmutableError, match=r"Hardware has no field 'delay'.*delay_periods"):
+        panda.delay = 3
+    later = dataclasses.replace(panda, delay_periods=3)
+    assert (later.delay_periods, panda.delay_periods) == (3, 1)
+    assert copy.deepcopy(later) == later == pickle.loads(pickle.dumps(later))
+    # A list given is kept as a tuple: changing the list, or the preset's, changes nothing.
+    limits = [10.0, 5.0]
+    given = fm.Hardware(torque_limits=limits, coulomb_friction=np.array([0.1, 0.2]))
+    limits[0] = 0.0
+    assert given.torque_limits == (10.0, 5.0)
+    assert given.coulomb_friction == (0.1, 0.2)
+    assert hash(given) == hash(fm.Hardware(torque_limits=(10.0, 5.0), coulomb_friction=[0.1, 0.2]))
+    assert given.describe()["torque_limits"] == [10.0, 5.0]
+    assert hardware_preset("panda")[1] == panda
+
+
+def test_immutable_needs_a_frozen_dataclass():
+    from finemotion._frozen import immutable
+
+    class Plain:
+        pass
+
+    with pytest.raises(TypeError, match=r"@immutable needs a frozen dataclass, got Plain"):
+        immutable(Plain)
+    with pytest.raises(TypeError, match=r"got Mutable"):
+        immutable(dataclasses.make_dataclass("Mutable", ["x"]))
+
+
 def test_hardware_needs_sampled_control_and_names_its_options(paper_task):
     with pytest.raises(fm.ConfigError, match=r"hardware .* needs sampled control"):
         fm.simulate(
@@ -269,13 +320,13 @@ def test_the_presets_are_the_figures_the_docs_cite_and_what_they_do_to_the_desig
     page = (REPO / "docs" / "concepts" / "hardware.md").read_text()
     period, panda = hardware_preset("panda")
     assert period == 1e-3
-    assert panda.torque_limits == [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+    assert panda.torque_limits == (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)  # kept as a tuple
     assert panda.torque_rate_limit == 1000.0
     assert "| 87, 87, 87, 87, 12, 12, 12 | N m |" in page
     assert "| 1000 each | N m/s |" in page
     period, ur5e = hardware_preset("ur5e", delay_periods=2)
     assert period == 2e-3
-    assert ur5e.torque_limits == [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
+    assert ur5e.torque_limits == (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
     assert ur5e.delay_periods == 2
     assert "| 150, 150, 150, 28, 28, 28 | N m |" in page
     with pytest.raises(fm.ConfigError, match="unknown hardware preset 'kuka'; presets: panda"):

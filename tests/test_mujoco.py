@@ -35,8 +35,9 @@ def test_accelerations_equal_the_free_plant(robot, rng):
     for _ in range(30):
         q, v, *_ = random_state(robot, rng)
         tau = 10.0 * rng.standard_normal(robot.nv)
-        a_mj, lam = mj.acceleration(0.0, q, v, tau)
+        a_mj, lam, contact = mj.acceleration(0.0, q, v, tau)
         assert lam.shape == (0,)
+        assert np.all(contact == 0.0)  # no obstacle: no contact
         assert relative(a_mj, free.acceleration(0.0, q, v, tau)[0]) < 1e-12
 
 
@@ -242,13 +243,12 @@ def test_sphere_and_cylinder_obstacles_push_the_tool_out(ur5):
         ),
     ):
         plant = fm.MujocoPlant(ur5, obstacle=surface)
-        plant.acceleration(0.0, q, np.zeros(ur5.nv), np.zeros(ur5.nv))
-        f = plant.contact_force()
+        f = plant.acceleration(0.0, q, np.zeros(ur5.nv), np.zeros(ur5.nv)).contact_force
         assert f @ normal > 1.0  # 0.2 mm deep: the object pushes along its outward normal
         np.testing.assert_allclose(np.cross(f, normal), 0.0, atol=1e-9 * np.linalg.norm(f))
         clear = fm.MujocoPlant(ur5, obstacle=surface)
-        clear.acceleration(0.0, ur5.integrate(q, np.full(ur5.nv, 0.3)), np.zeros(6), np.zeros(6))
-        assert np.all(clear.contact_force() == 0.0)
+        away = ur5.integrate(q, np.full(ur5.nv, 0.3))
+        assert np.all(clear.acceleration(0.0, away, np.zeros(6), np.zeros(6)).contact_force == 0.0)
 
 
 def test_diverging_run_ends_with_its_status_and_leaves_no_log_file(paper, tmp_path, monkeypatch):

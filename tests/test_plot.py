@@ -275,11 +275,12 @@ def test_campaign_figures_are_readable(campaign, figure):
 
 
 def test_the_outcomes_figure_has_one_panel_per_parameter_and_the_rows_rates():
+    from finemotion.studies.figures import plot_outcomes
     from finemotion.studies.report import _numeric_parameters
 
     result = stored("paper_claim")
     parameters = _numeric_parameters(result)
-    fig = plot.plot_outcomes(result, parameters)
+    fig = plot_outcomes(result, parameters)
     panels = [ax for ax in fig.axes if ax.get_visible()]
     # q_guess's two entries are one choice of two postures: one panel.
     assert len(panels) == len(parameters) - 1

@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
+import copy
+import itertools
+import pickle
+import queue
+import sys
 import warnings
 import xml.etree.ElementTree as ET
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -61,6 +68,141 @@ def test_model_property_is_a_copy(paper):
     model = paper.model
     model.inertias[1] = pin.Inertia.Random()
     assert paper.masses["joint1"] == 10.0
+
+
+# ---------------------------------------------------------------- threads and copies
+
+
+def _fresh_answers(robot: fm.Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> dict:
+    """What the Robot's methods must return at (q, v, a), computed by Pinocchio itself in
+    a Data made for this call alone."""
+    model = robot.model
+    frame = model.getFrameId(robot.tool_frame)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    data = model.createData()
+    M = pin.crba(model, data, q)
+    data = model.createData()
+    tau = pin.rnea(model, data, q, v, a) + model.damping * v
+    data = model.createData()
+    qdd = pin.aba(model, data, q, v, tau - model.damping * v)
+    data = model.createData()
+    Y = pin.computeJointTorqueRegressor(model, data, q, v, a)
+    data = model.createData()
+    pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    x = pin.updateFramePlacement(model, data, frame).translation
+    dJ = pin.getFrameJacobianTimeVariation(model, data, frame, lwa)[:3]
+    return {
+        "mass_matrix": np.array(M),
+        "inverse_dynamics": np.array(tau),
+        "forward_dynamics": np.array(qdd),
+        "regressor": np.array(Y),
+        "tool_position": np.array(x),
+        "tool_jacobian_derivative": np.array(dJ),
+    }
+
+
+def _answers(robot: fm.Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> dict:
+    """The same quantities from the Robot's own methods."""
+    tau = robot.inverse_dynamics(q, v, a)
+    return {
+        "mass_matrix": robot.mass_matrix(q),
+        "inverse_dynamics": tau,
+        "forward_dynamics": robot.forward_dynamics(q, v, tau),
+        "regressor": robot.regressor(q, v, a)[:, : -robot.nv],
+        "tool_position": robot.tool_position(q),
+        "tool_jacobian_derivative": robot.tool_jacobian_derivative(q, v),
+    }
+
+
+def _wrong(got: dict, want: dict) -> list[str]:
+    """The names whose values differ by more than the round-off of one evaluation.
+
+    The same Pinocchio algorithm on the same model gives the same numbers whatever Data it
+    runs in, up to the order of its sums: 1e-12 of the largest entry is room for that,
+    while another thread's state (another configuration) is off by order one.
+    """
+    return [
+        name
+        for name, value in want.items()
+        if not np.allclose(got[name], value, rtol=0.0, atol=1e-12 * max(1.0, np.abs(value).max()))
+    ]
+
+
+def test_two_threads_on_one_robot_get_the_answers_of_a_fresh_data(ur5):
+    """A plant and a controller on the same Robot in two threads never share its Data.
+
+    Python switches threads only between bytecodes, so a shared Data could go wrong only
+    between two Pinocchio calls of one method (forward kinematics, then a frame placement
+    read from it). The test makes that happen every time: at each line that thread A runs
+    in finemotion, it waits while thread B computes a whole state of its own on the same
+    Robot. Sharing one Data, A would read B's kinematics.
+    """
+    robot = ur5.with_damping(0.3)  # damping enters tau and qdd
+    assert robot.tool_frame == "tool0"
+    states = [
+        [random_state(robot, np.random.default_rng(seed + 100 * k))[:3] for seed in range(6)]
+        for k in range(2)
+    ]
+    expected = [[_fresh_answers(robot, *state) for state in run] for run in states]
+    package = str(Path(fm.__file__).parent)
+    to_b: queue.Queue[int | None] = queue.Queue()
+    from_b: queue.Queue[list[str]] = queue.Queue()
+
+    def thread_b() -> int:
+        turns = 0
+        while (turn := to_b.get()) is not None:
+            k = turn % len(states[1])
+            from_b.put(_wrong(_answers(robot, *states[1][k]), expected[1][k]))
+            turns += 1
+        return turns
+
+    wrong_in_b: list[str] = []
+    turn_numbers = itertools.count()
+
+    def hand_over(frame, event, arg):
+        if event == "line":
+            to_b.put(next(turn_numbers))
+            wrong_in_b.extend(from_b.get(timeout=60))
+        return hand_over
+
+    def interleaved(frame, event, arg):
+        return hand_over if frame.f_code.co_filename.startswith(package) else None
+
+    def thread_a() -> list[str]:
+        sys.settrace(interleaved)
+        try:
+            return [
+                name
+                for state, want in zip(states[0], expected[0], strict=True)
+                for name in _wrong(_answers(robot, *state), want)
+            ]
+        finally:
+            sys.settrace(None)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        b = pool.submit(thread_b)
+        try:
+            wrong_in_a = pool.submit(thread_a).result(timeout=120)
+        finally:
+            to_b.put(None)
+        handed_over = b.result(timeout=60)
+    # B ran at least twice inside each method call of A.
+    assert handed_over >= 2 * len(expected[0][0]) * len(states[0])
+    assert wrong_in_a == []
+    assert wrong_in_b == []
+    # And the Robot still answers in the main thread.
+    for state, want in zip(states[0], expected[0], strict=True):
+        assert _wrong(_answers(robot, *state), want) == []
+
+
+def test_a_pickled_or_copied_robot_computes_the_same_answers(ur5, rng):
+    """Robots go to worker processes by pickle; the per-thread Data is made again there."""
+    q, v, a, _, _ = random_state(ur5, rng)
+    want = _fresh_answers(ur5, q, v, a)
+    for twin in (pickle.loads(pickle.dumps(ur5)), copy.copy(ur5), copy.deepcopy(ur5)):
+        assert _wrong(_answers(twin, q, v, a), want) == []
+        np.testing.assert_array_equal(twin.parameters, ur5.parameters)
+        assert (twin.tool_frame, twin.nq, twin.payloads) == (ur5.tool_frame, ur5.nq, ur5.payloads)
 
 
 def test_from_urdf_with_locked_joint(rng):

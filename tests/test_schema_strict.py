@@ -1,8 +1,9 @@
 """A study file means what it says or is refused before any work (issue 26's probes).
 
 Each probe is a change to a shipped file that used to load and then be ignored, fail every
-run, or raise a raw traceback; each must be a typed error at load whose message names the
-bad key or value and what is allowed.
+run, or raise a raw traceback; each must be a typed error whose message names the bad key or
+value and what is allowed: at load for what the file writes, before any run for what it
+draws or what depends on the arm.
 """
 
 from __future__ import annotations
@@ -12,22 +13,22 @@ import copy
 import pytest
 
 import finemotion as fm
-from finemotion.studies import list_studies, load_study, parse_scenario, parse_study
+from finemotion.studies import list_studies, load_study, parse_scenario, parse_study, run_study
 from finemotion.studies.build import build_path, build_stabilizer, build_surface
+from finemotion.studies.files import read_toml
 from finemotion.studies.schema import (
     PATH_KEYS,
     PATH_KINDS,
     STABILIZER_KEYS,
     SURFACE_KEYS,
     Scenario,
-    _read_toml,
 )
 
 SLIDE = "panda_table_slide"
 
 
 def changed(name: str, section: str | None = None, **keys) -> dict:
-    data = copy.deepcopy(_read_toml(list_studies()[name]))
+    data = copy.deepcopy(read_toml(list_studies()[name]))
     (data if section is None else data.setdefault(section, {})).update(keys)
     return data
 
@@ -38,11 +39,24 @@ def refused(data: dict, match: str, name: str = SLIDE) -> fm.ConfigError:
     return info.value
 
 
+def refused_before_any_run(data: dict, match: str, name: str, monkeypatch) -> fm.ConfigError:
+    """Read (what is drawn is not checked then), and refused by the runner before any run."""
+    study = parse_study(data, source=list_studies()[name])
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("a run started")
+
+    monkeypatch.setattr(fm.studies.runner, "simulate", no_run)
+    with pytest.raises(fm.ConfigError, match=match) as info:
+        run_study(study, executor="serial", progress=False)
+    return info.value
+
+
 @pytest.mark.parametrize(
     ("section", "keys", "match"),
     [
         ("stabilizer", {"a": 5.0}, r"key 'a' needs a kind: .* takes only delay_periods, "
-         r"compensation; give kind = 'sampled_sliding_mode' or 'sliding_mode' or 'baumgarte'"),
+         r"compensation; give kind = 'sampled_sliding_mode' or 'baumgarte' or 'sliding_mode'"),
         ("stabilizer", {"b": 5.0}, r"\[stabilizer\] key 'b' needs a kind"),
         ("stabilizer", {"boundary_layer": 0.1}, r"give kind = 'sliding_mode' to set"),
         ("stabilizer", {"kp": 5.0}, r"give kind = 'pid' to set 'kp'"),
@@ -94,7 +108,7 @@ def test_every_number_and_direction_is_checked_at_load(section, keys, match):
     assert len(str(error)) < 500  # values shown in short
 
 
-def test_a_drawn_value_out_of_range_is_refused_naming_the_distribution():
+def test_a_drawn_value_out_of_range_is_refused_naming_the_distribution(monkeypatch):
     data = changed("paper_claim", "vary", **{"truth.payload_mass": {"uniform": [-0.5, 1.0]}})
     data["samples"] = 20
     refused(
@@ -108,17 +122,30 @@ def test_a_drawn_value_out_of_range_is_refused_naming_the_distribution():
     data["vary"]["truth.payload_mass"] = {"normal": [0.5, 0.05]}
     assert parse_study(data, source=list_studies()["paper_claim"]).samples == 20
     data["vary"]["surface.radius"] = {"uniform": [0.1, 0.2]}  # a plane has no radius
-    refused(data, r"condition 0, .*key 'radius' does not apply to kind 'plane'", "paper_claim")
+    refused_before_any_run(
+        data,
+        r"condition 0, .*key 'radius' does not apply to kind 'plane'",
+        "paper_claim",
+        monkeypatch,
+    )
+    # A draw of one value per moving body is checked on the arm's number of them.
+    data = changed("paper_claim", "vary", **{"truth.link_scales": {"uniform": [0.0, 1.0],
+                                                                  "size": "links"}})  # fmt: skip
+    data["samples"] = 2
+    refused_before_any_run(
+        data, r"'truth.link_scales' .* can draw \[0.0, 0.0\], which", "paper_claim", monkeypatch
+    )
 
 
-def test_every_condition_is_checked_not_only_the_first():
+def test_every_condition_is_checked_not_only_the_first(monkeypatch):
     periods = {"choice": [1e-3, 1e-3, 1e-3, 2e-3, 7e-4]}  # 0.7 ms: not a multiple of dt
     data = changed("paper_claim", "vary", control_period=periods)
     data["samples"] = 40
-    error = refused(
+    error = refused_before_any_run(
         data,
         r"condition \d+, .*control_period \(0.0007 s\) must be a whole multiple",
         "paper_claim",
+        monkeypatch,
     )
     assert "drawn: control_period = 0.0007 from [vary]" in str(error)
     assert "condition 0," not in str(error)
@@ -199,7 +226,7 @@ def test_each_kind_reads_every_key_it_holds():
                                                      period == "continuous")  # fmt: skip
 
 
-def test_degenerate_urdfs_are_refused_at_load(tmp_path):
+def test_degenerate_urdfs_are_refused(tmp_path):
     fixed = tmp_path / "fixed.urdf"
     fixed.write_text(
         '<robot name="fixed_only"><link name="base"/><link name="tool"><inertial><mass value="1"/>'

@@ -66,12 +66,13 @@ def test_free_plant_is_the_forward_dynamics_with_the_push(paper, rng):
 
     plant = fm.FreePlant(arm, external_force=push)
     q, v, tau = rng.uniform(-1, 1, 2), rng.standard_normal(2), rng.standard_normal(2)
-    qdd, lam = plant.acceleration(0.5, q, v, tau)
+    qdd, lam, contact = plant.acceleration(0.5, q, v, tau)
     J = arm.tool_jacobian(q)
     np.testing.assert_allclose(
         qdd, arm.forward_dynamics(q, v, tau + J.T @ push(0.5, None, None)), atol=1e-12
     )
     assert lam.size == 0
+    assert np.all(contact == 0.0)  # a push is no contact with the real object
     free = fm.FreePlant(arm)
     np.testing.assert_allclose(
         free.acceleration(0.0, q, v, tau)[0], arm.forward_dynamics(q, v, tau), atol=1e-12
@@ -90,7 +91,8 @@ def test_constrained_plant_holds_the_constraint(paper_task, rng):
     q = c.project(paper_task.trajectory.evaluate(0.5).q + 0.01)
     v = rng.standard_normal(2)
     tau = rng.standard_normal(2) * 10
-    qdd, lam = plant.acceleration(0.0, q, v, tau)
+    qdd, lam, contact = plant.acceleration(0.0, q, v, tau)
+    assert np.all(contact == 0.0)
     J = c.jacobian(q)
     phi_dd = J @ qdd + c.drift(q, v)
     np.testing.assert_allclose(phi_dd, -50.0 * (J @ v) - 600.0 * c.phi(q), atol=1e-9)
@@ -650,3 +652,99 @@ def test_a_control_period_is_a_whole_multiple_of_dt_by_a_relative_rule(paper_tas
     assert whole_multiple(0.4e-3, 1e-3) is None
     assert whole_multiple(1e-3 * (1 + 1e-12), 1e-3) == 1
     assert whole_multiple(1e-3 * (1 + 1e-6), 1e-3) is None
+
+
+# ---------------------------------------------------------------- the sampled loop
+
+
+class Driver:
+    """A stand-in for a real arm's driver: it sends the period's torque and returns the state
+    of the next tick (here a FreePlant's step), and knows nothing at the last sample."""
+
+    def __init__(self, plant):
+        self.plant, self.sent = plant, []
+
+    def advance(self, t, q, v, tau, h):
+        self.sent.append(tau.copy())
+        q_next, v_next, _, _ = self.plant.advance(t, q, v, tau, h)
+        return fm.PlantStep(q_next, v_next, np.zeros(0), np.zeros(3))
+
+    def acceleration(self, t, q, v, tau):
+        return fm.PlantAcceleration(np.zeros(q.size), np.zeros(0), np.zeros(3))
+
+
+class Ticks:
+    """A clock that only notes the order of its calls (the arm's ticks would pace it)."""
+
+    def __init__(self):
+        self.calls = []
+
+    def wait(self, k):
+        self.calls.append(("wait", k))
+
+    def controlled(self, k):
+        self.calls.append(("controlled", k))
+
+    def ended(self, k):
+        self.calls.append(("ended", k))
+
+
+def test_a_driver_and_its_clock_run_in_the_loop_simulate_runs(paper_task, behind):
+    from finemotion.loop import RunLog, run_sampled
+
+    def controller():
+        return fine_motion(paper_task, paper_task.robot, SLIDING, control_period=1e-3)
+
+    plant = fm.FreePlant(paper_task.robot)
+    reference = fm.simulate(
+        plant,
+        controller(),
+        duration=0.05,
+        dt=1e-3,
+        q0=behind,
+        control_period=1e-3,
+        backend="python",
+    )
+    law, driver, clock = controller(), Driver(fm.FreePlant(paper_task.robot)), Ticks()
+    times = np.arange(51) * 1e-3
+    law.prepare(times)
+    log = RunLog(law, plant, times.size, hardware=False)
+    run_sampled(
+        times,
+        behind,
+        np.zeros(2),
+        law.init(),
+        h=1e-3,
+        substeps=1,
+        step=law.step,
+        arm=driver,
+        log=log,
+        max_velocity=1e3,
+        clock=clock,
+    )
+    logs = log.stack()
+    for ours, theirs in (("q", "q"), ("v", "v"), ("z", "controller_state"), ("tau", "tau")):
+        np.testing.assert_array_equal(logs[ours], getattr(reference, theirs), err_msg=ours)
+    np.testing.assert_array_equal(np.array(driver.sent), reference.tau[:-1])
+    assert clock.calls == [(name, k) for k in range(50) for name in ("wait", "controlled", "ended")]
+
+
+def test_a_run_through_the_hardware_that_fails_keeps_one_reading_per_sample(paper_task, behind):
+    def force(t, x, xdot):
+        return np.zeros(3) if t < 0.02 else np.zeros(2)  # a bad force ends the run
+
+    controller = fine_motion(paper_task, paper_task.robot, SLIDING, control_period=1e-3)
+    result = fm.simulate(
+        fm.FreePlant(paper_task.robot, external_force=force),
+        controller,
+        duration=0.05,
+        dt=5e-4,
+        q0=behind,
+        control_period=1e-3,
+        hardware=fm.Hardware(delay_periods=1, coulomb_friction=0.1),
+    )
+    assert result.status == "failed"
+    assert "external_force must return a finite force" in result.message
+    assert result.t[-1] == pytest.approx(0.019)  # the step from 0.0195 s failed at its end
+    for name in ("q_measured", "v_measured", "tau_applied"):
+        assert getattr(result, name).shape[0] == result.t.size, name

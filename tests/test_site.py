@@ -154,7 +154,7 @@ def test_every_page_reads_cleanly_in_a_headless_browser(site, served):
     notebook_pages = 0
     with sync_playwright() as p:
         browser = p.chromium.launch(
-            executable_path=viz.find_chromium(), args=viz._CHROMIUM_ARGS, headless=True
+            executable_path=viz.find_chromium(), args=viz.browser._CHROMIUM_ARGS, headless=True
         )
         try:
             page = browser.new_page()

@@ -184,9 +184,33 @@ def test_every_mistake_names_the_key_the_value_and_what_is_allowed(data, message
         ({"truth": {"link_scales": [1.0]}}, r"\[truth\] 'link_scales' has 1 entries"),
     ],
 )
-def test_sizes_that_do_not_fit_the_arm_are_refused_at_load(changes, message):
+def test_sizes_that_do_not_fit_the_arm_are_refused_before_any_run(changes, message, monkeypatch):
+    study = parse_study(variant(**changes))  # reading loads no arm: nothing to refuse yet
     with pytest.raises(fm.ConfigError, match=message):
-        parse_study(variant(**changes))
+        fm.studies.build_setup(study.scenario)
+    refused_before_any_run(study, message, monkeypatch)
+
+
+def refused_before_any_run(study, message, monkeypatch, error=fm.ConfigError):
+    def no_run(*args, **kwargs):
+        raise AssertionError("a run started")
+
+    monkeypatch.setattr(fm.studies.runner, "simulate", no_run)
+    with pytest.raises(error, match=message):
+        fm.studies.run_study(study, executor="serial", progress=False)
+
+
+def test_reading_a_study_loads_no_arm(monkeypatch):
+    from finemotion.studies import arms
+
+    def no_arm(*args, **kwargs):
+        raise AssertionError("an arm was loaded")
+
+    monkeypatch.setattr(arms, "_robot", no_arm)
+    for name in list_studies():
+        study = load_study(name)
+        study.fingerprint("x")
+        assert study.scenario.values["robot"]  # the scenario is there, its arm is not
 
 
 def test_file_errors(tmp_path):
@@ -561,7 +585,7 @@ def test_q_guess_and_reference_posture_accept_angles_on_continuous_joints(tmp_pa
     np.testing.assert_allclose(configured.q0, setup.q0, atol=1e-12)
     np.testing.assert_allclose(setup.nominal.angles(setup.q0), [-0.88, 1.67], atol=0.05)
     with pytest.raises(fm.ConfigError, match=r"\[robot\] 'q_guess' has 3 entries; .* needs 4 or 2"):
-        _urdf_scenario(tmp_path, text=text, q_guess=[0.0, 0.0, 0.0])
+        fm.studies.build_setup(_urdf_scenario(tmp_path, text=text, q_guess=[0.0, 0.0, 0.0]))
 
 
 @pytest.mark.parametrize(
@@ -588,15 +612,18 @@ def test_robot_loading_keys_are_checked(robot, message):
     assert info.value.name in robot
 
 
-def test_robot_loading_values_the_arm_refuses_are_named(tmp_path):
+def test_robot_loading_values_the_arm_refuses_are_named(tmp_path, monkeypatch):
+    build = fm.studies.build_setup
     with pytest.raises(
         fm.ConfigError, match=r"\[robot\] 'reference_posture': .* shape \(2,\), got shape \(3,\)"
     ) as info:
-        _urdf_scenario(tmp_path, reference_posture=[0.0, 0.0, 0.0])
+        build(_urdf_scenario(tmp_path, reference_posture=[0.0, 0.0, 0.0]))
     assert info.value.name == "reference_posture"
     with pytest.raises(fm.ConfigError, match=r"cannot lock joint\(s\) \['elbow'\]"):
-        _urdf_scenario(tmp_path, locked_joints={"elbow": 0.0})
+        build(_urdf_scenario(tmp_path, locked_joints={"elbow": 0.0}))
     with pytest.raises(fm.ConfigError, match=r"'reference_posture': .* must lie within"):
-        _urdf_scenario(tmp_path, reference_posture=[4.0, 0.0])
-    with pytest.raises(fm.MimicJointError, match="panda_finger_joint2"):
-        parse_study(variant(robot={"paper_arm": False, "example": "panda", "locked_joints": {}}))
+        build(_urdf_scenario(tmp_path, reference_posture=[4.0, 0.0]))
+    mimic = parse_study(
+        variant(robot={"paper_arm": False, "example": "panda", "locked_joints": {}})
+    )
+    refused_before_any_run(mimic, "panda_finger_joint2", monkeypatch, error=fm.MimicJointError)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import copy
 import sys
+from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
 import finemotion as fm
+from finemotion.cli import main
 from finemotion.hardware import hardware_preset
 from finemotion.studies import load_study, parse_study, run_study, write_campaign_outputs
 from finemotion.studies.report import swept_keys
@@ -15,6 +19,8 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
+
+FIXTURES = Path(__file__).parent / "fixtures"
 
 TWO_TASKS = """
 name = "two"
@@ -66,7 +72,7 @@ def test_tasks_number_their_conditions_and_draw_their_own_entries():
     assert runs[0].values["task"] == "paper"
     assert runs[6].values["task"] == "panda"
     assert "task" not in runs[6].changes  # a column, not a scenario key
-    assert runs[6].scenario["robot"]["example"] == "panda"
+    assert runs[6].scenario.values["robot"]["example"] == "panda"  # parsed once, here
     # A shorter run keeps each task's first conditions and their numbers.
     short = campaign.with_samples(1)
     assert short.conditions() == [0, 3]
@@ -96,15 +102,26 @@ def test_task_errors_name_the_key_and_the_options(change, message):
         two(**change)
 
 
-def test_hardware_sized_for_another_arm_is_refused_at_load():
+def test_hardware_sized_for_another_arm_is_refused_before_any_run(tmp_path, capsys):
     data = tomllib.loads(TWO_TASKS)
     data["tasks"]["paper"]["set"].pop("hardware.coulomb_friction")  # the Panda's 7 levels
-    with pytest.raises(
-        fm.ConfigError,
-        match=r"\[tasks.paper\] two \(condition 0, fine_motion\): \[hardware\] on planar_2dof "
-        r"\(nv = 2\): coulomb_friction must have shape \(2,\), got shape \(7,\)",
-    ):
-        parse_study(data)
+    campaign = parse_study(data)  # reading loads no arm
+    message = (
+        r"two \(task paper, condition 0, fine_motion\): \[hardware\] on planar_2dof "
+        r"\(nv = 2\): coulomb_friction must have shape \(2,\), got shape \(7,\)"
+    )
+    with pytest.raises(fm.ConfigError, match=message):
+        fm.studies.check_runs(campaign)
+    with pytest.raises(fm.ConfigError, match=message):
+        run_study(campaign, executor="serial", progress=False, out=tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # refused before the journal
+    # The command refuses it before it writes anything.
+    path = tmp_path / "two.toml"
+    path.write_text(TWO_TASKS.replace('"hardware.coulomb_friction" = [1.5, 0.5]\n', ""))
+    out = tmp_path / "cli"
+    assert main(["campaign", str(path), "--out", str(out), "--quiet"]) == 2
+    assert "coulomb_friction must have shape (2,), got shape (7,)" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_a_task_campaign_runs_journals_and_reports_by_task(tmp_path):
@@ -209,3 +226,118 @@ def test_a_task_campaign_fingerprint_covers_every_task():
     assert changed(lambda t: t["paper"].update(samples=4)) != base
     # More conditions in the last task keep every number: the journal's rows still answer.
     assert changed(lambda t: t["panda"].update(samples=5)) == base
+
+
+def test_shared_tables_give_the_campaign_written_out():
+    """The shipped file shares its groups' settings in [shared] tables; the same campaign
+    with every group written out in full is the same study: the same tasks, conditions and
+    fingerprint (the journal's rows and the stored table still answer it)."""
+    shared = load_study("paper_claim_realistic")
+    written_out = load_study(FIXTURES / "paper_claim_realistic_written_out.toml")
+    assert replace(shared, source=None) == replace(written_out, source=None)
+    assert shared.definition() == written_out.definition()
+    assert shared.fingerprint(fm.__version__) == written_out.fingerprint(fm.__version__)
+    conditions = shared.conditions()
+    assert conditions == written_out.conditions()
+    assert [shared.condition(i) for i in conditions] == [
+        written_out.condition(i) for i in conditions
+    ]
+    # A group's own sweep is drawn first, then the model error it extends, as written out.
+    assert [d.key for d in shared.tasks[0].vary] == [
+        "hardware.delay_periods",
+        "truth.link_scales",
+        "truth.payload_mass",
+        "robot.q_guess",
+    ]
+
+
+SHARED = {
+    "name": "shared",
+    "seed": 1,
+    "shared": {
+        "base": {"scenario": "paper_mirror", "samples": 2, "set": {"duration": 1.0}},
+        "sampled": {"extends": "base", "set": {"control_period": 1e-3}},
+    },
+    "tasks": {
+        "a": {"extends": "sampled", "vary": {"truth.payload_mass": {"uniform": [0.0, 0.5]}}},
+    },
+    "controllers": {"fine_motion": {"controller": "fine_motion"}},
+}
+
+
+def shared_with(**edits):
+    data = copy.deepcopy(SHARED)
+    for path, value in edits.items():
+        *parents, key = path.split("__")
+        table = data
+        for part in parents:
+            table = table[part]
+        table[key] = value
+    return data
+
+
+def test_a_task_extends_a_shared_table_which_may_extend_another():
+    study = parse_study(SHARED)
+    (task,) = study.tasks
+    assert task.samples == 2
+    assert task.scenario.values[""]["duration"] == 1.0
+    assert task.scenario.values[""]["control_period"] == 1e-3
+    assert [d.key for d in task.vary] == ["truth.payload_mass"]
+    # The same task written out is the same study.
+    written = copy.deepcopy(SHARED)
+    del written["shared"]
+    written["tasks"]["a"] = {
+        "scenario": "paper_mirror",
+        "samples": 2,
+        "set": {"duration": 1.0, "control_period": 1e-3},
+        "vary": {"truth.payload_mass": {"uniform": [0.0, 0.5]}},
+    }
+    assert parse_study(written).fingerprint("x") == study.fingerprint("x")
+
+
+@pytest.mark.parametrize(
+    ("edits", "message"),
+    [
+        (
+            {"tasks__a__extends": "nope"},
+            r"\[tasks.a\] extends 'nope', which is not a \[shared.NAME\] table \(the shared "
+            r"tables: base, sampled\)",
+        ),
+        (
+            {"tasks__a__set": {"duration": 0.4}},
+            r"\[tasks.a.set\] gives 'duration', which \[shared.sampled\] \(that it extends\) "
+            r"gives too: give each key in one of them",
+        ),
+        (
+            {"tasks__a__set": {"control_period": 2e-3}},
+            r"\[tasks.a.set\] gives 'control_period', which \[shared.sampled\]",
+        ),
+        (
+            {"tasks__a__samples": 3},
+            r"\[tasks.a\] gives 'samples', which \[shared.sampled\] \(that it extends\) gives too",
+        ),
+        (
+            {"shared__base__extends": "sampled"},
+            r"\[shared.base\] extends 'sampled', which extends it in turn \(sampled -> base -> "
+            r"sampled\)",
+        ),
+        (
+            {"shared__sampled__grid": 1},
+            r"\[shared.sampled\] unknown key 'grid'; allowed: scenario, samples, set, vary, "
+            r"extends",
+        ),
+        (
+            {"shared": {}},
+            r"\[tasks.a\] extends 'sampled', .* \(the shared tables: there are none\)",
+        ),
+    ],
+)
+def test_an_extends_that_names_no_shared_table_or_a_key_given_twice_is_refused(edits, message):
+    with pytest.raises(fm.ConfigError, match=message) as info:
+        parse_study(shared_with(**edits))
+    assert info.value.name in {"extends", "duration", "control_period", "samples", "grid"}
+
+
+def test_shared_tables_go_with_tasks():
+    with pytest.raises(fm.ConfigError, match=r"\[shared\] holds settings that \[tasks.NAME\]"):
+        parse_study({**tomllib.loads(TWO_TASKS.split("[tasks.paper]")[0]), "shared": {}})

@@ -198,6 +198,8 @@ def test_path_errors():
 
 
 def check_trajectory(constraint, path, trajectory, *, tangency_rtol, between_tol):
+    assert trajectory.task.surface is constraint.surface
+    constraint = trajectory.task  # the plan's, with the partition it chose
     robot = constraint.robot
     times = trajectory.sample_times
     inside = times[(times >= 0.0) & (times <= trajectory.duration + 1e-12)]
@@ -256,7 +258,9 @@ def test_plan_the_paper_slide(paper):
     check_trajectory(constraint, path, trajectory, tangency_rtol=1e-9, between_tol=1e-9)
     samples = trajectory.sample(np.linspace(0, 3, 31))
     assert np.all(samples.q[:, 1] > 0.0)  # the elbow branch of the guess is kept
-    assert constraint.partition is not None
+    assert constraint.partition is None  # the plan's task has it; the caller's is unchanged
+    assert trajectory.task.partition is not None
+    assert trajectory.task.surface is constraint.surface
     # After the ramp the tool moves along +Z at 0.16 m/s.
     s = trajectory.evaluate(2.0)
     np.testing.assert_allclose(paper.tool_jacobian(s.q) @ s.v, [0.0, 0.0, 0.16], atol=1e-9)
@@ -269,7 +273,7 @@ def test_plan_ur5_over_a_dome(ur5):
     _, _, path = PATHS["arc"]
     trajectory = fm.plan_on_surface(constraint, path, duration=2.0, q_guess=UR5_GUESS)
     check_trajectory(constraint, path, trajectory, tangency_rtol=1e-6, between_tol=1e-8)
-    assert constraint.partition != (5,)
+    assert trajectory.task.partition != (5,)
 
 
 @pytest.mark.slow

@@ -28,6 +28,7 @@ from matplotlib.image import imread
 import finemotion as fm
 from finemotion import viz
 from finemotion._loading import example_urdf
+from finemotion.viz.browser import _offline_page
 
 MIRROR = fm.PlaneSurface([1.2, 0.0, 0.0], [-1.0, 0.0, 0.0])
 
@@ -506,7 +507,7 @@ def browser_camera(html: Path) -> tuple[np.ndarray, np.ndarray]:
     """Where the page's camera stands and the way it looks once the scene is built [m]."""
     from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as p, viz._offline_page(p, viz.find_chromium(), 640, 480) as page:
+    with sync_playwright() as p, _offline_page(p, viz.find_chromium(), 640, 480) as page:
         page.goto(html.resolve().as_uri())
         page.wait_for_function("window.finemotion && window.finemotion.ready")
         seen = page.evaluate(

@@ -11,6 +11,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
 from finemotion.controllers.design import check_held_loop, design_poles
@@ -111,6 +112,15 @@ class ComputedTorqueController(Controller):
 
     def loop_rates(self) -> dict[str, float]:
         return dict(self._rates)
+
+    def compiled(self) -> Any:
+        if STEP is None:
+            return None
+        out = STEP.ComputedTorqueController()
+        out.Kp = self.config.Kp
+        out.Kv = self.config.Kv
+        out.damping = self._damping
+        return out
 
     def describe(self) -> dict[str, Any]:
         return config_dict(

@@ -13,16 +13,16 @@ from collections.abc import Callable, Iterable
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
-from finemotion._validation import FloatArray
+from finemotion._extension import STEP
+from finemotion._validation import FloatArray, diagonal_gain
 from finemotion.constraint import Constraint
 from finemotion.errors import ConfigError
 from finemotion.robot import Robot
 from finemotion.trajectory.joint import JointSamples, JointTrajectory
 
-__all__ = ["Command", "Controller", "config_dict", "diagonal_gain"]
+__all__ = ["Command", "Controller", "compiled_adaptation", "config_dict", "diagonal_gain"]
 
 
 class Command(NamedTuple):
@@ -56,39 +56,6 @@ def config_dict(name: str, config: Any, **extra: Any) -> dict[str, Any]:
         for f in dataclasses.fields(config)
     }
     return {"name": name, **values, **extra}
-
-
-def diagonal_gain(
-    value: ArrayLike, size: int, name: str, *, allow_zero: bool = False
-) -> FloatArray:
-    """A diagonal gain as its diagonal: a scalar for all, or shape (size,); positive entries.
-
-    Raises:
-        ConfigError: a wrong size, a non-finite or non-positive (negative with
-            ``allow_zero``) entry, a bool or a string.
-    """
-    a = np.asarray(check.real(value, name), dtype=float)
-    if a.ndim == 0:
-        a = np.full(size, float(a))
-    elif a.ndim == 2 and a.shape == (size, size):
-        if np.any(a != np.diag(np.diag(a))):
-            raise ConfigError(
-                f"{name} must be diagonal, got {check.short(a)}", name=name, value=value
-            )
-        a = np.diag(a).copy()
-    # A copy: the validated gain is frozen below, and the caller's array must stay theirs.
-    gain = check.vector(a, size, name).copy()
-    bad = gain < 0.0 if allow_zero else gain <= 0.0
-    if np.any(bad):
-        rule = ">= 0" if allow_zero else "> 0"
-        raise ConfigError(
-            f"{name} must have every diagonal entry {rule} (a positive-definite gain), "
-            f"got {check.short(gain)}",
-            name=name,
-            value=value,
-        )
-    gain.flags.writeable = False
-    return gain
 
 
 class _DesiredCache:
@@ -126,7 +93,24 @@ class Controller(ABC):
     Subclasses hold a frozen configuration and a ``Robot`` — the controller's belief
     about the arm, never the plant's robot — and implement [`init`][finemotion.Controller.init] and
     [`step`][finemotion.Controller.step].
+
+    A concrete controller declares its compiled form next to its law,
+    [`compiled`][finemotion.Controller.compiled]; a subclass that overrides `step` but not
+    `compiled` has none, so that the compiled step never runs a law it does not know.
     """
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "step" in cls.__dict__ and "compiled" not in cls.__dict__:
+            cls.compiled = Controller.compiled  # type: ignore[method-assign]
+
+    def compiled(self) -> Any:
+        """The law's compiled form: a struct of the extension ``finemotion._step`` that
+        holds what the compiled step needs of this controller (its gains, its estimate's
+        start, its stabilizer's and surface's compiled forms), or ``None`` when it has none
+        (or the extension is not built, or a part of it, its stabilizer or its surface, has
+        no compiled form)."""
+        return None
 
     def __init__(
         self, model: Robot, trajectory: JointTrajectory, control_period: float | None = None
@@ -267,3 +251,22 @@ class Controller(ABC):
         import pinocchio as pin
 
         return pin.difference(self._pin_model, q_d, q)
+
+
+def compiled_adaptation(
+    Kd: FloatArray, Gamma: FloatArray, theta0: FloatArray, consistent: Any, robust: Any
+) -> Any:
+    """The adaptation both adaptive laws share, as the extension's ``Adaptation``: the
+    gains, the estimate's start, the consistent projection (``None``: off) and the robust
+    modification (``None``: off)."""
+    out = STEP.Adaptation()
+    out.Kd = Kd
+    out.Gamma = Gamma
+    out.theta0 = theta0
+    out.consistent = consistent is not None
+    out.consistency_inverse_period = 0.0 if consistent is None else consistent.inverse_period
+    out.robust = robust is not None
+    out.dead_zone = 0.0 if robust is None else robust.dead_zone
+    out.leakage = 0.0 if robust is None else robust.leakage
+    out.e_modification = robust is not None and robust.leakage_kind == "e"
+    return out

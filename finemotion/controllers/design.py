@@ -343,9 +343,7 @@ def fill_in(
 
 
 def _kd_vector(Kd: Any, nv: int) -> FloatArray:
-    from finemotion.controllers.controller import diagonal_gain
-
-    return diagonal_gain(Kd, nv, "Kd")
+    return check.diagonal_gain(Kd, nv, "Kd")
 
 
 def design_poles(control_period: float | None) -> tuple[float, float]:

@@ -10,11 +10,18 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
 from finemotion.controllers._consistent import ConsistentProjection
 from finemotion.controllers._robust import Robustness, robust_value
-from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
+from finemotion.controllers.controller import (
+    Command,
+    Controller,
+    compiled_adaptation,
+    config_dict,
+    diagonal_gain,
+)
 from finemotion.controllers.design import (
     GainDesign,
     check_held_loop,
@@ -202,16 +209,10 @@ class FineMotionController(Controller):
             lambda_d=check.vector(np.full(m, float(lam)) if lam.ndim == 0 else lam, m, "lambda_d"),
             multiplier=multiplier,
         )
-        if constraint.partition is None:
-            times = np.linspace(0.0, trajectory.duration, 51)
-            constraint.choose_partition([trajectory.evaluate(t).q for t in times])
-        # A private copy: the controller never shares kinematics data with anyone.
-        self._constraint = Constraint(
-            model,
-            constraint.surface,
-            constraint.delta,
-            partition=constraint.partition,
-            max_condition=constraint.max_condition,
+        # A private copy, on the controller's belief, with its own partition: the controller
+        # never shares kinematics data, and never changes the constraint it was given.
+        self._constraint = constraint.with_partition(
+            _partition_for(constraint, trajectory), robot=model
         )
         self._check_trajectory(trajectory)
         self._stabilizer = stabilizer
@@ -284,6 +285,32 @@ class FineMotionController(Controller):
     @property
     def num_parameters(self) -> int:
         return self._p
+
+    def compiled(self) -> Any:
+        if STEP is None:
+            return None
+        constraint, stabilizer = self._constraint, self._stabilizer
+        surface, law = constraint.surface.compiled(), stabilizer.compiled()
+        if surface is None or law is None:
+            return None
+        c = self.config
+        out = STEP.FineMotionController()
+        out.adaptation = compiled_adaptation(
+            c.Kd, c.Gamma, self._theta0, self._consistent, self._robust
+        )
+        out.alpha = c.alpha
+        out.lambda_d = c.lambda_d
+        out.damping0 = self._damping0
+        out.q1 = [int(i) for i in constraint.q1_indices]
+        out.q2 = [int(i) for i in constraint.q2_indices]
+        out.adapts = self._adapts
+        out.estimate = self._estimate
+        out.stabilizer = law
+        out.surface = surface
+        out.delta = constraint.delta
+        out.max_condition = constraint.max_condition
+        out.frame = self._robot.tool_kinematics().frame_id
+        return out
 
     def describe(self) -> dict[str, Any]:
         return config_dict(
@@ -457,3 +484,22 @@ def _set_inertias(model: pin.Model, theta_rb: FloatArray) -> None:
     from_parameters = pin.Inertia.FromDynamicParameters
     for j, row in enumerate(theta_rb.reshape(-1, 10), start=1):
         inertias[j] = from_parameters(row)
+
+
+def _partition_for(constraint: Constraint, trajectory: JointTrajectory) -> tuple[int, ...]:
+    """The constraint's partition; without one, that of the task the trajectory was planned
+    on when it is the same surface and clearance ([`plan_on_surface`][finemotion.plan_on_surface]
+    chose it along the whole path), else the best over 51 samples of the trajectory."""
+    if constraint.partition is not None:
+        return constraint.partition
+    planned = trajectory.task
+    if (
+        planned is not None
+        and planned.partition is not None
+        and planned.surface is constraint.surface
+        and planned.delta == constraint.delta
+        and planned.robot.nv == constraint.robot.nv
+    ):
+        return planned.partition
+    times = np.linspace(0.0, trajectory.duration, 51)
+    return constraint.choose_partition([trajectory.evaluate(t).q for t in times])

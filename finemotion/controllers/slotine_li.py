@@ -9,10 +9,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.controllers._consistent import ConsistentProjection
 from finemotion.controllers._robust import Robustness, robust_value
-from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
+from finemotion.controllers.controller import (
+    Command,
+    Controller,
+    compiled_adaptation,
+    config_dict,
+    diagonal_gain,
+)
 from finemotion.controllers.design import (
     GainDesign,
     check_held_loop,
@@ -124,6 +131,17 @@ class SlotineLiController(Controller):
     @property
     def num_parameters(self) -> int:
         return self._p
+
+    def compiled(self) -> Any:
+        if STEP is None:
+            return None
+        c = self.config
+        out = STEP.SlotineLiController()
+        out.adaptation = compiled_adaptation(
+            c.Kd, c.Gamma, self._theta0, self._consistent, self._robust
+        )
+        out.Lambda = c.Lambda
+        return out
 
     def describe(self) -> dict[str, Any]:
         return config_dict(

@@ -4,7 +4,7 @@ from finemotion.plants.choose import PLANT_NAMES, true_plant
 from finemotion.plants.constrained import ConstrainedPlant
 from finemotion.plants.free import ExternalForce, FreePlant, Push
 from finemotion.plants.mujoco import MUJOCO_INTEGRATORS, OBSTACLE_KINDS, MujocoPlant
-from finemotion.plants.plant import Plant, PlantStep
+from finemotion.plants.plant import Plant, PlantAcceleration, PlantStep
 
 __all__ = [
     "MUJOCO_INTEGRATORS",
@@ -15,6 +15,7 @@ __all__ = [
     "FreePlant",
     "MujocoPlant",
     "Plant",
+    "PlantAcceleration",
     "PlantStep",
     "Push",
     "true_plant",

@@ -10,7 +10,7 @@ from finemotion._validation import FloatArray
 from finemotion.constraint import Constraint
 from finemotion.dynamics import constrained_multiplier
 from finemotion.errors import ConfigError
-from finemotion.plants.plant import Plant
+from finemotion.plants.plant import NO_CONTACT, Plant, PlantAcceleration
 from finemotion.robot import Robot
 
 __all__ = ["ConstrainedPlant"]
@@ -57,13 +57,13 @@ class ConstrainedPlant(Plant):
 
     def acceleration(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
+    ) -> PlantAcceleration:
         phi, J, Jdot = self._constraint.evaluate_unchecked(q, v)
         drift = Jdot @ v + self._kd * (J @ v) + self._kp * phi
         lam = constrained_multiplier(
             self._model, self._data, q, v, tau - self._damping * v, J, drift
         )
-        return self._data.ddq.copy(), lam
+        return PlantAcceleration(self._data.ddq.copy(), lam, NO_CONTACT)
 
     def describe(self) -> dict[str, Any]:
         return {"name": "ideal", "baumgarte": list(self._baumgarte)}

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
+from finemotion._frozen import immutable
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError
-from finemotion.plants.plant import Plant
+from finemotion.plants.plant import NO_CONTACT, Plant, PlantAcceleration
 from finemotion.robot import Robot
 
 __all__ = ["ExternalForce", "FreePlant", "Push"]
@@ -22,8 +25,13 @@ ExternalForce = Callable[[float, FloatArray, FloatArray], FloatArray]
 """``f(t, x, xdot) -> force`` at the tool point, world frame, shape (3,) [N]."""
 
 
+@immutable
+@dataclass(frozen=True, eq=False)
 class Push:
     """A constant force at the tool point between two times: an unmodelled push.
+
+    A description: frozen once built (assigning to a field raises
+    [`ImmutableError`][finemotion.errors.ImmutableError]).
 
     Args:
         force: the force in the world frame, shape (3,) [N].
@@ -31,17 +39,26 @@ class Push:
         end: when it stops (it acts for ``start <= t < end``) [s].
     """
 
-    def __init__(self, force: Any, start: float, end: float) -> None:
-        self.force = check.vector(force, 3, "force").copy()
-        self.start = check.positive(start, "start", allow_zero=True)
-        self.end = check.positive(end, "end", allow_zero=True)
-        if not self.end > self.start:
+    force: Any
+    start: float
+    end: float
+    _zero: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        force = check.vector(self.force, 3, "force").copy()
+        force.flags.writeable = False
+        start = check.positive(self.start, "start", allow_zero=True)
+        end = check.positive(self.end, "end", allow_zero=True)
+        if not end > start:
             raise ConfigError(
-                f"a push must end after it starts: start = {start} s, end = {end} s",
+                f"a push must end after it starts: start = {self.start} s, end = {self.end} s",
                 name="end",
-                value=end,
+                value=self.end,
             )
-        self._zero = np.zeros(3)
+        zero = np.zeros(3)
+        zero.flags.writeable = False
+        for name, value in (("force", force), ("start", start), ("end", end), ("_zero", zero)):
+            object.__setattr__(self, name, value)
 
     def acts_at(self, t: float) -> bool:
         """Whether the push acts at time ``t`` [s]: ``start <= t < end``."""
@@ -49,6 +66,10 @@ class Push:
 
     def __call__(self, t: float, x: FloatArray, xdot: FloatArray) -> FloatArray:
         return self.force if self.acts_at(t) else self._zero
+
+    def compiled(self, frame: int) -> Any:
+        """The push's compiled form at the tool frame ``frame`` (``None``: no extension)."""
+        return None if STEP is None else STEP.Push(self.force, self.start, self.end, frame)
 
     def __repr__(self) -> str:
         return f"Push(force={self.force.tolist()}, start={self.start}, end={self.end})"
@@ -81,12 +102,13 @@ class FreePlant(Plant):
 
     def acceleration(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
+    ) -> PlantAcceleration:
         applied = tau - self._damping * v if self._damped else tau
         push = self._push
         if self._force is not None and (push is None or push.acts_at(t)):
             applied = applied + self._external_torque(t, q, v)
-        return pin.aba(self._model, self._data, q, v, applied), _EMPTY
+        a = pin.aba(self._model, self._data, q, v, applied)
+        return PlantAcceleration(a, _EMPTY, NO_CONTACT)
 
     def _external_torque(self, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
         x, J = self._kinematics.jacobian(q)
@@ -97,6 +119,20 @@ class FreePlant(Plant):
                 name="external_force",
             )
         return J.T @ force
+
+    def compiled(self) -> Any:
+        """The plant's compiled form: its damping and its push (a force other than a
+        [`Push`][finemotion.Push] has none); ``None`` when there is none."""
+        if STEP is None:
+            return None
+        force = self._force
+        if force is not None and type(force) is not Push:
+            return None
+        out = STEP.FreePlant()
+        out.damping = np.array(self.robot.model.damping)
+        if force is not None:
+            out.push = force.compiled(self.robot.tool_kinematics().frame_id)
+        return out
 
     def describe(self) -> dict[str, Any]:
         return {"name": "free", "external_force": self._force is not None}

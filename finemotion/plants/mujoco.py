@@ -42,7 +42,7 @@ from finemotion._loading import resolve_frame
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError, FinemotionError, SimulationDivergedError
 from finemotion.plants.free import ExternalForce
-from finemotion.plants.plant import Plant, PlantStep
+from finemotion.plants.plant import NO_CONTACT, Plant, PlantAcceleration, PlantStep
 from finemotion.robot import Payload, Robot
 from finemotion.surfaces import CylinderSurface, PlaneSurface, SphereSurface, Surface
 
@@ -282,7 +282,6 @@ class MujocoPlant(Plant):
             if self._obstacle is not None
             else -1
         )
-        self._contact = np.zeros(3)
         self._wrench = np.zeros(6)
         self._qfrc = np.zeros(m.nv)
         self._site_velocity = np.zeros(6)
@@ -476,15 +475,13 @@ class MujocoPlant(Plant):
 
     def acceleration(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
+    ) -> PlantAcceleration:
         self._set(q, v)
         d = self._d
         d.time = t
         self._applied(t, tau)
         self._mj.mj_forward(self._m, d)
-        if self._obstacle is not None:
-            self._record_contact()
-        return np.array(d.qacc), _EMPTY
+        return PlantAcceleration(np.array(d.qacc), _EMPTY, self._contact_force())
 
     def advance(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
@@ -506,14 +503,14 @@ class MujocoPlant(Plant):
         m.opt.timestep = timestep
         self._set(q, v)
         d.time = t
+        contact: FloatArray = NO_CONTACT
         if self._obstacle is not None:
             # The contact force of the logged sample, at the step's start: after an RK4
             # mj_step the data holds a later stage's contacts (measured: neither the start
             # state's nor the end state's).
             self._applied(t, tau)
             mujoco.mj_forward(m, d)
-            self._record_contact()
-        contact = self.contact_force()
+            contact = self._contact_force()
         before = [d.warning[w].number for w in self._warnings]
         for k in range(steps):
             self._applied(t + k * timestep, tau)
@@ -533,11 +530,13 @@ class MujocoPlant(Plant):
             )
         return PlantStep(self._get_q(), np.array(d.qvel), _EMPTY, contact)
 
-    def _record_contact(self) -> None:
-        """Sum the obstacle's contact forces on the tool, world frame."""
+    def _contact_force(self) -> FloatArray:
+        """The obstacle's contact forces on the tool, summed, world frame, shape (3,) [N], at
+        the state of the last ``mj_forward`` (zero without an obstacle)."""
+        if self._obstacle is None:
+            return NO_CONTACT
         mujoco, m, d = self._mj, self._m, self._d
-        total = self._contact
-        total[:] = 0.0
+        total = np.zeros(3)
         for i in range(d.ncon):
             contact = d.contact[i]
             mujoco.mj_contactForce(m, d, i, self._wrench)
@@ -545,9 +544,7 @@ class MujocoPlant(Plant):
             # the normal (from geom1 to geom2) and the two tangents.
             world = contact.frame.reshape(3, 3).T @ self._wrench[:3]
             total += world if contact.geom1 == self._obstacle_geom else -world
-
-    def contact_force(self) -> FloatArray:
-        return self._contact.copy() if self._obstacle is not None else _NO_CONTACT
+        return total
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -565,8 +562,6 @@ class MujocoPlant(Plant):
 
 
 _EMPTY = np.zeros(0)
-_NO_CONTACT = np.zeros(3)
-_NO_CONTACT.flags.writeable = False
 
 
 def _quaternion(rotation: FloatArray) -> list[float]:

@@ -13,10 +13,26 @@ from finemotion.errors import ConfigError
 from finemotion.integration import rk4_step_second_order
 from finemotion.robot import Robot
 
-__all__ = ["Plant", "PlantStep"]
+__all__ = ["Plant", "PlantAcceleration", "PlantStep"]
 
-_NO_FORCE = np.zeros(3)
-_NO_FORCE.flags.writeable = False
+NO_CONTACT = np.zeros(3)
+"""The contact force of a plant without an object [N] (read-only)."""
+NO_CONTACT.flags.writeable = False
+
+
+class PlantAcceleration(NamedTuple):
+    """A plant's dynamics at one state under one torque.
+
+    Attributes:
+        a: the joint accelerations ``qdd``, shape (nv,) [rad/s^2 or m/s^2].
+        multiplier: the plant's physical multiplier, shape (``multiplier_size``,).
+        contact_force: the force the real object exerts on the tool, world frame, shape (3,)
+            [N]; zero for plants without an object.
+    """
+
+    a: FloatArray
+    multiplier: FloatArray
+    contact_force: FloatArray
 
 
 class PlantStep(NamedTuple):
@@ -41,12 +57,25 @@ class Plant(ABC):
 
     A plant owns its robot (the truth, with its own ``pin.Model`` and ``pin.Data``),
     separate from any controller's belief. Concrete plants give
-    [`acceleration`][finemotion.Plant.acceleration];
+    [`acceleration`][finemotion.Plant.acceleration], which returns everything the plant knows
+    at that state (no state is kept between calls to be read afterwards);
     [`advance`][finemotion.Plant.advance] integrates it by RK4 unless a plant steps itself (MuJoCo).
     """
 
     multiplier_size: int = 0
     """Size of the physical multiplier the plant reports (``m`` for the ideal plant)."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__
+        if ("acceleration" in own or "advance" in own) and "compiled" not in own:
+            cls.compiled = Plant.compiled  # type: ignore[method-assign]
+
+    def compiled(self) -> Any:
+        """The plant's compiled form, a struct of the extension ``finemotion._step``, or
+        ``None`` when it has none (a subclass that changes the dynamics but not this has
+        none, so that the compiled step never runs dynamics it does not know)."""
+        return None
 
     def __init__(self, robot: Robot) -> None:
         if not isinstance(robot, Robot):
@@ -65,17 +94,9 @@ class Plant(ABC):
     @abstractmethod
     def acceleration(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """``qdd`` (nv,) under ``tau``, and the plant's multiplier (``multiplier_size``,)."""
-
-    def contact_force(self) -> FloatArray:
-        """The force the real object exerts on the tool, world frame, shape (3,) [N].
-
-        At the state of the last [`acceleration`][finemotion.Plant.acceleration] or
-        [`advance`][finemotion.Plant.advance] call; zero for
-        plants without an object.
-        """
-        return _NO_FORCE
+    ) -> PlantAcceleration:
+        """``qdd`` (nv,) under ``tau`` at ``(t, q, v)``, with the plant's multiplier and the
+        contact force there ([`PlantAcceleration`][finemotion.PlantAcceleration])."""
 
     def advance(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, h: float
@@ -85,8 +106,7 @@ class Plant(ABC):
         ([`rk4_step_second_order`][finemotion.integration.rk4_step_second_order]), with the
         multiplier and contact force at the step's start."""
         accel = self.acceleration
-        a1, multiplier = accel(t, q, v, tau)
-        contact = self.contact_force()
+        a1, multiplier, contact = accel(t, q, v, tau)
 
         def acceleration(time: float, q_k: FloatArray, v_k: FloatArray) -> FloatArray:
             return accel(time, q_k, v_k, tau)[0]

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import KW_ONLY, dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
+from finemotion._frozen import immutable
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError
 from finemotion.stabilizers.stabilizer import Stabilizer
@@ -14,6 +18,8 @@ from finemotion.stabilizers.stabilizer import Stabilizer
 __all__ = ["SampledSlidingModeStabilizer"]
 
 
+@immutable
+@dataclass(frozen=True)
 class SampledSlidingModeStabilizer(Stabilizer):
     """Sliding mode for sampled control: a period-matched layer and a disturbance estimate.
 
@@ -67,46 +73,85 @@ class SampledSlidingModeStabilizer(Stabilizer):
         delay_periods: the measurement's delay the law predicts across, in whole periods.
     """
 
-    def __init__(
-        self,
-        a: float,
-        b: float,
-        nu: float,
-        period: float,
-        *,
-        loop_gain: float = 0.5,
-        compensation: float = 1.0,
-        delay_periods: int = 0,
-    ) -> None:
-        self.a = check.positive(a, "a", allow_zero=True)
-        self.b = check.positive(b, "b")
-        self.nu = check.positive(nu, "nu")
-        self.period = check.positive(period, "period")
-        self.loop_gain = check.positive(loop_gain, "loop_gain")
-        if self.loop_gain > 1.0:
+    kind = "sampled_sliding_mode"
+    study_keys: ClassVar[Mapping[str, tuple[str, Any]]] = {
+        "a": ("non_negative", 10.0),
+        "b": ("positive", 50.0),
+        "nu": ("positive", 10.0),
+        "loop_gain": ("loop_gain", 0.5),
+        "period": ("duration", 1e-3),
+        "delay_periods": ("delay_compensation", 0),
+        "compensation": ("unit_interval", 1.0),
+    }
+    """Under sampled control ``period`` is the control period (a study file may not give it);
+    ``delay_periods = "hardware"`` is the ``[hardware]`` delay."""
+
+    a: float
+    b: float
+    nu: float
+    period: float
+    _: KW_ONLY
+    loop_gain: float = 0.5
+    compensation: float = 1.0
+    delay_periods: int = 0
+    state_size: int = field(init=False, repr=False, compare=False)
+    boundary_layer: float = field(init=False, repr=False, compare=False)
+    _inverse_layer: float = field(init=False, repr=False, compare=False)
+    _inverse_period: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        a = check.positive(self.a, "a", allow_zero=True)
+        b = check.positive(self.b, "b")
+        nu = check.positive(self.nu, "nu")
+        period = check.positive(self.period, "period")
+        loop_gain = check.positive(self.loop_gain, "loop_gain")
+        if loop_gain > 1.0:
             raise ConfigError(
-                f"loop_gain must be in (0, 1] for a stable sampled loop, got {loop_gain}",
+                f"loop_gain must be in (0, 1] for a stable sampled loop, got {self.loop_gain}",
                 name="loop_gain",
-                value=loop_gain,
+                value=self.loop_gain,
             )
-        self.compensation = check.positive(compensation, "compensation", allow_zero=True)
-        if self.compensation > 1.0:
+        compensation = check.positive(self.compensation, "compensation", allow_zero=True)
+        if compensation > 1.0:
             raise ConfigError(
-                f"compensation must be in [0, 1], got {compensation}",
+                f"compensation must be in [0, 1], got {self.compensation}",
                 name="compensation",
-                value=compensation,
+                value=self.compensation,
             )
-        if not (isinstance(delay_periods, int) and delay_periods >= 0):
+        delay = self.delay_periods
+        if not (isinstance(delay, int) and not isinstance(delay, bool) and delay >= 0):
             raise ConfigError(
-                f"delay_periods must be a whole number >= 0, got {delay_periods!r}",
+                f"delay_periods must be a whole number >= 0, got {delay!r}",
                 name="delay_periods",
-                value=delay_periods,
+                value=delay,
             )
-        self.delay_periods = delay_periods
-        self.state_size = 2 + delay_periods
-        self.boundary_layer = self.b * self.period / self.loop_gain
-        self._inverse_layer = 1.0 / self.boundary_layer
-        self._inverse_period = 1.0 / self.period
+        layer = b * period / loop_gain
+        derived = {
+            "a": a,
+            "b": b,
+            "nu": nu,
+            "period": period,
+            "loop_gain": loop_gain,
+            "compensation": compensation,
+            "state_size": 2 + delay,
+            "boundary_layer": layer,
+            "_inverse_layer": 1.0 / layer,
+            "_inverse_period": 1.0 / period,
+        }
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_study(cls, values: Any, period: float | None) -> SampledSlidingModeStabilizer:
+        return cls(
+            values["a"],
+            values["b"],
+            values["nu"],
+            values["period"] if period is None else period,
+            loop_gain=values["loop_gain"],
+            compensation=values["compensation"],
+            delay_periods=values["delay_periods"],
+        )
 
     def evaluate(
         self, phi: FloatArray, phi_dot: FloatArray, state: FloatArray
@@ -175,7 +220,7 @@ class SampledSlidingModeStabilizer(Stabilizer):
 
     def describe(self) -> dict[str, Any]:
         return {
-            "name": "sampled_sliding_mode",
+            "name": self.kind,
             "a": self.a,
             "b": self.b,
             "nu": self.nu,
@@ -186,9 +231,15 @@ class SampledSlidingModeStabilizer(Stabilizer):
             "boundary_layer": self.boundary_layer,
         }
 
-    def __repr__(self) -> str:
-        return (
-            f"SampledSlidingModeStabilizer(a={self.a}, b={self.b}, nu={self.nu}, "
-            f"period={self.period}, loop_gain={self.loop_gain}, compensation={self.compensation}, "
-            f"delay_periods={self.delay_periods})"
+    def compiled(self) -> Any:
+        if STEP is None:
+            return None
+        return STEP.SampledSlidingModeStabilizer(
+            self.a,
+            self.b,
+            self.nu,
+            self.period,
+            self.boundary_layer,
+            self.compensation,
+            self.delay_periods,
         )

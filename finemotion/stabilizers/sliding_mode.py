@@ -2,17 +2,23 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
+from finemotion._frozen import immutable
 from finemotion._validation import FloatArray
 from finemotion.stabilizers.stabilizer import Stabilizer
 
 __all__ = ["SlidingModeStabilizer"]
 
 
+@immutable
+@dataclass(frozen=True)
 class SlidingModeStabilizer(Stabilizer):
     """``S_cs = phi_dot + nu phi``, ``u_cs = -a phi_dot - b sat(S_cs / boundary_layer)``.
 
@@ -28,12 +34,27 @@ class SlidingModeStabilizer(Stabilizer):
         boundary_layer: width of the saturation, > 0 [m/s].
     """
 
-    def __init__(self, a: float, b: float, nu: float, boundary_layer: float) -> None:
-        self.a = check.positive(a, "a", allow_zero=True)
-        self.b = check.positive(b, "b")
-        self.nu = check.positive(nu, "nu")
-        self.boundary_layer = check.positive(boundary_layer, "boundary_layer")
-        self._inverse_layer = 1.0 / self.boundary_layer
+    kind = "sliding_mode"
+    study_keys: ClassVar[Mapping[str, tuple[str, Any]]] = {
+        "a": ("non_negative", 10.0),
+        "b": ("positive", 50.0),
+        "nu": ("positive", 10.0),
+        "boundary_layer": ("positive", 0.01),
+    }
+
+    a: float
+    b: float
+    nu: float
+    boundary_layer: float
+    _inverse_layer: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "a", check.positive(self.a, "a", allow_zero=True))
+        object.__setattr__(self, "b", check.positive(self.b, "b"))
+        object.__setattr__(self, "nu", check.positive(self.nu, "nu"))
+        layer = check.positive(self.boundary_layer, "boundary_layer")
+        object.__setattr__(self, "boundary_layer", layer)
+        object.__setattr__(self, "_inverse_layer", 1.0 / layer)
 
     def evaluate(
         self, phi: FloatArray, phi_dot: FloatArray, state: FloatArray
@@ -55,15 +76,14 @@ class SlidingModeStabilizer(Stabilizer):
 
     def describe(self) -> dict[str, Any]:
         return {
-            "name": "sliding_mode",
+            "name": self.kind,
             "a": self.a,
             "b": self.b,
             "nu": self.nu,
             "boundary_layer": self.boundary_layer,
         }
 
-    def __repr__(self) -> str:
-        return (
-            f"SlidingModeStabilizer(a={self.a}, b={self.b}, nu={self.nu}, "
-            f"boundary_layer={self.boundary_layer})"
-        )
+    def compiled(self) -> Any:
+        if STEP is None:
+            return None
+        return STEP.SlidingModeStabilizer(self.a, self.b, self.nu, self.boundary_layer)

@@ -12,14 +12,13 @@ description into these objects.
 from __future__ import annotations
 
 import json
-import math
 import threading
 from collections import ChainMap
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -33,64 +32,34 @@ from finemotion.controllers import (
 )
 from finemotion.controllers.design import design_stabilizer
 from finemotion.errors import ConfigError
-from finemotion.hardware import Hardware, HardwareLoop, hardware_preset
+from finemotion.hardware import Hardware
 from finemotion.kinematics import solve_newton
 from finemotion.plants import Plant, Push, true_plant
-from finemotion.robot import Robot, paper_arm
-from finemotion.stabilizers import (
-    BaumgarteStabilizer,
-    NoStabilizer,
-    PIDStabilizer,
-    SampledSlidingModeStabilizer,
-    SlidingModeStabilizer,
-    Stabilizer,
-)
-from finemotion.surfaces import (
-    CylinderSurface,
-    PlaneSurface,
-    SphereSurface,
-    Surface,
-    WaveSurface,
-)
-from finemotion.trajectory import (
-    CartesianPath,
-    SampledJointTrajectory,
-    SequencePath,
-    arc_on_sphere,
-    helix_on_cylinder,
-    plan_on_surface,
-    raster_on_plane,
-    slide_on_plane,
-    slide_on_wave,
-)
-
-if TYPE_CHECKING:
-    from finemotion.studies.schema import Scenario
+from finemotion.robot import Robot
+from finemotion.stabilizers import KINDS, Stabilizer
+from finemotion.studies.arms import build_robot, moving_bodies
+from finemotion.studies.devices import given_keys, section_hardware
+from finemotion.studies.geometry import build_path, build_surface
+from finemotion.studies.scenario import Scenario
+from finemotion.studies.values import PLANNING_PERIOD
+from finemotion.surfaces import Surface
+from finemotion.trajectory import SampledJointTrajectory, plan_on_surface
 
 __all__ = [
     "PLANNING_PERIOD",
     "Setup",
     "build_controller",
     "build_hardware",
+    "build_path",
     "build_plant",
+    "build_robot",
     "build_setup",
     "build_stabilizer",
+    "build_surface",
     "check_against_robot",
     "moving_bodies",
-    "resolve_path",
     "robot_check_key",
 ]
-
-PLANNING_PERIOD = 1e-3
-"""The sample period at which a study's desired trajectory is planned [s]."""
-
-
-def resolve_path(path: str, source: Path | None) -> Path:
-    """``path`` relative to the study file ``source`` (absolute paths unchanged)."""
-    p = Path(path).expanduser()
-    if not p.is_absolute() and source is not None:
-        p = source.parent / p
-    return p
 
 
 @dataclass(frozen=True)
@@ -118,187 +87,34 @@ class Setup:
     push: Push | None
 
 
-# ---------------------------------------------------------------------- geometry
-
-
-def _plane(s: dict[str, Any]) -> Surface:
-    return PlaneSurface(s["point"], s["normal"])
-
-
-def _sphere(s: dict[str, Any]) -> Surface:
-    return SphereSurface(s["center"], s["radius"])
-
-
-def _cylinder(s: dict[str, Any]) -> Surface:
-    return CylinderSurface(s["point"], s["axis"], s["radius"])
-
-
-def _wave(s: dict[str, Any]) -> Surface:
-    return WaveSurface(
-        amplitude=s["amplitude"],
-        wavelength_x=s["wavelength_x"],
-        wavelength_y=s["wavelength_y"],
-        height=s["height"],
-    )
-
-
-_SURFACES: dict[str, Callable[[dict[str, Any]], Surface]] = {
-    "plane": _plane,
-    "sphere": _sphere,
-    "cylinder": _cylinder,
-    "wave": _wave,
-}
-
-
-def build_surface(section: dict[str, Any]) -> Surface:
-    """The object's surface of a ``[surface]`` section."""
-    return _SURFACES[section["kind"]](section)
-
-
-def _slide(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
-    builder = slide_on_wave if isinstance(surface, WaveSurface) else slide_on_plane
-    return builder(
-        surface, delta, p["start"], p["direction"], speed=p["speed"], ramp_time=p["ramp_time"]
-    )
-
-
-def _raster(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
-    return raster_on_plane(
-        surface,
-        delta,
-        p["origin"],
-        p["along"],
-        across=p["across"],
-        length=p["length"],
-        width=p["width"],
-        lines=p["lines"],
-        speed=p["speed"],
-    )
-
-
-def _arc(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
-    a, b = p["directions"][:2]
-    return arc_on_sphere(surface, delta, a, b, speed=p["speed"], ramp_time=p["ramp_time"])
-
-
-def _arcs(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
-    legs: list[CartesianPath] = [
-        arc_on_sphere(surface, delta, a, b, speed=p["speed"], rest_to_rest=True)
-        for a, b in zip(p["directions"][:-1], p["directions"][1:], strict=True)
-    ]
-    return SequencePath(legs)
-
-
-def _helix(surface: Any, delta: float, p: dict[str, Any]) -> CartesianPath:
-    return helix_on_cylinder(
-        surface,
-        delta,
-        start_angle=p["start_angle"],
-        start_height=p["start_height"],
-        pitch=p["pitch"],
-        speed=p["speed"],
-        reference=p["reference"],
-        ramp_time=p["ramp_time"],
-    )
-
-
-_PATHS: dict[str, Callable[[Any, float, dict[str, Any]], CartesianPath]] = {
-    "slide": _slide,
-    "raster": _raster,
-    "arc": _arc,
-    "arcs": _arcs,
-    "helix": _helix,
-}
-
-
-def build_path(values: dict[str, dict[str, Any]], surface: Surface) -> CartesianPath:
-    """The desired tool path of a scenario, on its growth surface."""
-    p = values["path"]
-    return _PATHS[p["kind"]](surface, float(values["surface"]["clearance"]), p)
-
-
-# ---------------------------------------------------------------------- arms
-
-
-def build_robot(values: dict[str, dict[str, Any]], source: Path | None) -> Robot:
-    """The nominal arm of a scenario (URDF parameters).
-
-    ``[robot]`` gives ``example``, ``urdf`` (relative to the study file) or
-    ``paper_arm``; with ``urdf``, ``package_dirs`` (relative to the study file too);
-    with ``example`` or ``urdf``, ``locked_joints`` (a table name -> position, or a list
-    of names locked at the reference posture; for an example it replaces the default
-    gripper locks) and ``reference_posture`` (shape (nq,) or one angle per joint, (nv,)).
-    """
-    return _robot(json.dumps(values["robot"], sort_keys=True), str(source or ""))
-
-
-@lru_cache(maxsize=16)
-def _robot(robot_json: str, source: str) -> Robot:
-    r = json.loads(robot_json)
-    try:
-        return _load_robot(r, Path(source) if source else None)
-    except ConfigError as e:
-        if e.name != "reference_configuration":
-            raise
-        raise ConfigError(
-            f"[robot] 'reference_posture': {e}", name="reference_posture", value=e.value
-        ) from e
-
-
-def _load_robot(r: dict[str, Any], study: Path | None) -> Robot:
-    if r["paper_arm"]:
-        return paper_arm()
-    locked = r["locked_joints"]
-    if isinstance(locked, list):
-        locked = dict.fromkeys(locked, math.nan)
-    if r["example"] is not None:
-        return Robot.from_example(
-            r["example"],
-            tool_frame=r["tool_frame"],
-            tool_offset=r["tool_offset"],
-            locked_joints=locked,
-            reference_configuration=_posture(r["reference_posture"]),
-        )
-    return Robot.from_urdf(
-        resolve_path(r["urdf"], study),
-        r["tool_frame"],
-        tool_offset=r["tool_offset"],
-        package_dirs=[str(resolve_path(p, study)) for p in r["package_dirs"] or ()],
-        locked_joints=locked,
-        reference_configuration=_posture(r["reference_posture"]),
-    )
-
-
-def _posture(value: list[float] | None) -> FloatArray | None:
-    return None if value is None else np.array(value, dtype=float)
-
-
-def moving_bodies(scenario: Scenario) -> int:
-    """The number of moving bodies of a scenario's arm (one ``link_scales`` entry each)."""
-    return build_robot(scenario.values, scenario.source).model.njoints - 1
+# ---------------------------------------------------------------------- what needs the arm
 
 
 def check_against_robot(scenario: Scenario, where: str) -> None:
-    """The sizes that depend on the arm: ``q_guess`` (nq, or nv angles), ``[start] offset``
-    (nv),
-    ``[truth] link_scales`` (one per moving body), vector gains (nv, or p for Gamma).
+    """What a scenario asks of its arm, checked on the arm (no run built): the sizes of
+    ``q_guess`` (nq, or nv angles), ``[start] offset`` (nv), ``[truth] link_scales`` (one per
+    moving body), vector gains (nv, or p for Gamma), and the ``[hardware]`` levels given per
+    joint (nv; the breakaway friction at least the Coulomb friction on every joint).
+
+    [`build_setup`][finemotion.studies.build_setup] checks its scenario so, and
+    [`run_study`][finemotion.studies.run_study] checks each of a study's scenarios before any
+    run. The arm is loaded once per process.
 
     Raises:
         ConfigError: naming the key, its length and the length the arm needs.
+        ModelLoadError: the arm cannot be loaded.
     """
     v = scenario.values
     robot = build_robot(v, scenario.source)
-    if isinstance(v["robot"]["q_guess"], list) and len(v["robot"]["q_guess"]) not in (
-        robot.nq,
-        robot.nv,
-    ):
+    q_guess = v["robot"]["q_guess"]
+    if isinstance(q_guess, list) and len(q_guess) not in (robot.nq, robot.nv):
         needs = f"{robot.nq}" if robot.nq == robot.nv else f"{robot.nq} or {robot.nv}"
         raise ConfigError(
-            f"{where}: [robot] 'q_guess' has {len(v['robot']['q_guess'])} entries; "
+            f"{where}: [robot] 'q_guess' has {len(q_guess)} entries; "
             f"{robot.name} needs {needs} (a configuration, nq = {robot.nq}, or one angle per "
             f"joint, nv = {robot.nv})",
             name="q_guess",
-            value=v["robot"]["q_guess"],
+            value=q_guess,
         )
     sizes = {
         ("start", "offset"): robot.nv,
@@ -318,49 +134,79 @@ def check_against_robot(scenario: Scenario, where: str) -> None:
                 value=value,
             )
     hardware = build_hardware(scenario)
-    if hardware is not None:
-        period = v[""]["control_period"] or 1e-3  # simulate refuses hardware without one
-        try:
-            HardwareLoop(hardware, robot, period, model=robot)
-        except ConfigError as e:
-            raise ConfigError(
-                f"{where}: [hardware] on {robot.name} (nv = {robot.nv}): {e}",
-                name=e.name,
-                value=e.value,
-            ) from e
+    problem = None if hardware is None else _per_joint_problem(hardware, robot.nv)
+    if problem is not None:
+        message, name, value = problem
+        raise ConfigError(
+            f"{where}: [hardware] on {robot.name} (nv = {robot.nv}): {message}",
+            name=name,
+            value=value,
+        )
 
 
 def robot_check_key(scenario: Scenario) -> str:
     """What [`check_against_robot`][finemotion.studies.build.check_against_robot] depends on,
-    as text: two scenarios with equal keys pass or fail it alike (a campaign checks each
+    as text: two scenarios with equal keys pass or fail it alike (a study checks each
     distinct key once)."""
     v = scenario.values
     sized = {
         f"{section}.{key}": len(value) if isinstance(value, list) else None
-        for section, key in (("start", "offset"), ("truth", "link_scales"))
+        for section, key in (
+            ("robot", "q_guess"),
+            ("start", "offset"),
+            ("truth", "link_scales"),
+            ("gains", "Kd"),
+            ("gains", "Lambda"),
+            ("gains", "Gamma"),
+        )
         for value in [v[section][key]]
     }
-    sized.update(
-        {
-            f"gains.{key}": len(g) if isinstance(g := v["gains"][key], list) else None
-            for key in ("Kd", "Lambda", "Gamma")
-        }
-    )
-    robot = dict(v["robot"])
-    q_guess = robot["q_guess"]
-    robot["q_guess"] = len(q_guess) if isinstance(q_guess, list) else None
     return json.dumps(
         {
-            "robot": robot,
+            "robot": {k: r for k, r in v["robot"].items() if k != "q_guess"},
             "source": str(scenario.source or ""),
             "sized": sized,
             "hardware": v["hardware"],
-            "given": scenario.raw.get("hardware"),
-            "period": v[""]["control_period"],
+            "given": sorted(given_keys(scenario.raw)),
         },
         sort_keys=True,
         default=repr,
     )
+
+
+_PER_JOINT = (
+    "torque_noise",
+    "torque_limits",
+    "torque_rate_limit",
+    "coulomb_friction",
+    "viscous_friction",
+    "stribeck_friction",
+)
+"""The [`Hardware`][finemotion.Hardware] levels given as one number or one per joint."""
+
+
+def _per_joint_problem(hardware: Hardware, nv: int) -> tuple[str, str, Any] | None:
+    """What the run's hardware loop would refuse of ``hardware`` on an arm of ``nv``
+    joints, as (message, name, value), or ``None``."""
+    levels: dict[str, FloatArray] = {}
+    for name in _PER_JOINT:
+        value = getattr(hardware, name)
+        if value is None or isinstance(value, str):  # off, or the URDF's own limits
+            continue
+        level = np.asarray(value, dtype=float)
+        if level.ndim and level.shape != (nv,):
+            return f"{name} must have shape ({nv},), got shape {level.shape}", name, value
+        levels[name] = np.broadcast_to(level, (nv,))
+    coulomb = levels["coulomb_friction"]
+    stribeck = levels.get("stribeck_friction", coulomb)
+    if np.any(stribeck < coulomb):
+        return (
+            "stribeck_friction (the breakaway level) must be >= coulomb_friction on every "
+            f"joint, got {stribeck.tolist()} against {coulomb.tolist()}",
+            "stribeck_friction",
+            hardware.stribeck_friction,
+        )
+    return None
 
 
 # ---------------------------------------------------------------------- the setup
@@ -369,9 +215,11 @@ def robot_check_key(scenario: Scenario) -> str:
 def build_setup(scenario: Scenario) -> Setup:
     """The nominal arm, the model, the truth, the surface, the task, the trajectory, the start.
 
-    The nominal arm, the surface and the planned trajectory depend on the robot, surface
-    and path sections and the duration only; they are cached per process and thread, so
-    the conditions of a campaign plan each task once.
+    What the scenario asks of the arm is checked first, on the arm
+    ([`check_against_robot`][finemotion.studies.build.check_against_robot]). The nominal arm,
+    the surface and the planned trajectory depend on the robot, surface and path sections and
+    the duration only; they are cached per process and thread, so the conditions of a
+    campaign plan each task once.
 
     Raises:
         ConfigError, IKError, ModelLoadError: the scenario cannot be built on this arm.
@@ -430,7 +278,8 @@ def _planned(key: str, thread: int) -> tuple[Robot, Surface, Constraint, Sampled
         sample_period=PLANNING_PERIOD,
         q_guess=None if q_guess is None else robot.as_configuration(q_guess, "q_guess"),
     )
-    return robot, surface, task, trajectory
+    # The planned trajectory's task: the same surface, with the partition planned along it.
+    return robot, surface, trajectory.task or task, trajectory
 
 
 def _moved_start(
@@ -482,41 +331,18 @@ def _reach(robot: Robot, q: FloatArray, target: FloatArray) -> FloatArray:
 # ---------------------------------------------------------------------- controllers, plant
 
 
-def _sampled_sliding_mode(s: Mapping[str, Any], period: float | None) -> Stabilizer:
-    return SampledSlidingModeStabilizer(
-        s["a"],
-        s["b"],
-        s["nu"],
-        s["period"] if period is None else period,
-        loop_gain=s["loop_gain"],
-        compensation=s["compensation"],
-        delay_periods=s["delay_periods"],
-    )
-
-
-_STABILIZERS: dict[str, Callable[[Mapping[str, Any], float | None], Stabilizer]] = {
-    "sampled_sliding_mode": _sampled_sliding_mode,
-    "sliding_mode": lambda s, _: SlidingModeStabilizer(
-        s["a"], s["b"], s["nu"], s["boundary_layer"]
-    ),
-    "baumgarte": lambda s, _: BaumgarteStabilizer(s["a"], s["b"]),
-    "pid": lambda s, _: PIDStabilizer(s["kp"], s["ki"], s["kd"]),
-    "none": lambda s, _: NoStabilizer(),
-}
-
-
 def build_stabilizer(scenario: Scenario) -> Stabilizer | None:
     """The scenario's constraint stabilizer (the sampled one at the control period, or at
     ``[stabilizer] period`` under continuous control); ``None`` when the scenario names
     no kind and no option, for the controller to design it.
 
     The schema keeps in ``[stabilizer]`` only the keys of its kind
-    ([`STABILIZER_KEYS`][finemotion.studies.schema.STABILIZER_KEYS]), and this reads each.
+    ([`STABILIZER_KEYS`][finemotion.studies.sections.STABILIZER_KEYS]), and this reads each.
     """
     s = scenario.values["stabilizer"]
     period = scenario.values[""]["control_period"]
     if "delay_periods" not in s:  # a kind without the sampled sliding mode's options
-        return _STABILIZERS[s["kind"]](s, period)
+        return KINDS[s["kind"]].from_study(s, period)
     delay = s["delay_periods"]
     if delay == "hardware":
         hardware = build_hardware(scenario)
@@ -526,7 +352,7 @@ def build_stabilizer(scenario: Scenario) -> Stabilizer | None:
         # The designed stabilizer, with the options given (None: the controller designs it).
         changed = options != {"compensation": 1.0, "delay_periods": 0}
         return design_stabilizer(period, **options) if changed else None
-    return _STABILIZERS[s["kind"]](ChainMap(options, s), period)
+    return KINDS[s["kind"]].from_study(ChainMap(options, s), period)
 
 
 _ADAPTATION_KEYS = ("physically_consistent", "dead_zone", "leakage", "leakage_kind")
@@ -601,64 +427,18 @@ def build_controller(kind: str, scenario: Scenario, setup: Setup) -> Controller:
     return builder(scenario, setup)
 
 
-_HARDWARE_SCALES = ("preset", "friction_scale", "torque_limit_scale", "torque_rate_scale")
-
-
 def build_hardware(scenario: Scenario) -> Hardware | None:
     """The scenario's ``[hardware]`` (sensing, actuation, unmodelled friction), or ``None``
     when it turns no effect on. With ``preset``, the preset's fields, then the keys the
     scenario gives; ``friction_scale`` then multiplies the friction levels,
-    ``torque_limit_scale`` the torque limits and ``torque_rate_scale`` the torque-rate
-    limit."""
-    values = dict(scenario.values["hardware"])
-    preset = values.pop("preset")
-    friction_scale = values.pop("friction_scale")
-    limit_scale = values.pop("torque_limit_scale")
-    rate_scale = values.pop("torque_rate_scale")
-    if preset is not None:
-        given = {
-            key.split(".", 1)[1]
-            for key in _dotted(scenario.raw.get("hardware", {}), "hardware")
-            if key.split(".", 1)[1] not in _HARDWARE_SCALES
-        }
-        _, hardware = hardware_preset(preset, **{k: values[k] for k in given})
-    else:
-        hardware = Hardware(**values)
-    changes: dict[str, Any] = {}
-    if friction_scale != 1.0:
-        for name in ("coulomb_friction", "viscous_friction", "stribeck_friction"):
-            level = getattr(hardware, name)
-            if level is not None:
-                changes[name] = (friction_scale * np.asarray(level, dtype=float)).tolist()
-    if limit_scale != 1.0:
-        limits = hardware.torque_limits
-        if limits is None:
-            raise ConfigError(
-                "[hardware] torque_limit_scale scales the torque limits, but there are none: "
-                "give torque_limits ('urdf' or values) or a preset",
-                name="hardware.torque_limit_scale",
-                value=limit_scale,
-            )
-        if isinstance(limits, str):
-            limits = build_robot(scenario.values, scenario.source).torque_limits
-        changes["torque_limits"] = (limit_scale * np.asarray(limits, dtype=float)).tolist()
-    if rate_scale != 1.0:
-        if hardware.torque_rate_limit is None:
-            raise ConfigError(
-                "[hardware] torque_rate_scale scales the torque-rate limit, but there is none: "
-                "give torque_rate_limit or a preset",
-                name="hardware.torque_rate_scale",
-                value=rate_scale,
-            )
-        rate = rate_scale * np.asarray(hardware.torque_rate_limit, dtype=float)
-        changes["torque_rate_limit"] = rate.tolist()
-    if changes:
-        hardware = replace(hardware, **changes)
-    return hardware if hardware.active else None
-
-
-def _dotted(table: Any, prefix: str) -> dict[str, Any]:
-    return {f"{prefix}.{k}": v for k, v in table.items()} if isinstance(table, dict) else {}
+    ``torque_limit_scale`` the torque limits (the URDF's, from the arm) and
+    ``torque_rate_scale`` the torque-rate limit
+    ([`section_hardware`][finemotion.studies.devices.section_hardware])."""
+    return section_hardware(
+        scenario.values["hardware"],
+        given_keys(scenario.raw),
+        lambda: build_robot(scenario.values, scenario.source).torque_limits,
+    )
 
 
 def build_plant(scenario: Scenario, setup: Setup) -> Plant:

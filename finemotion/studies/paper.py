@@ -19,10 +19,11 @@ from typing import Any
 
 from finemotion.errors import ConfigError, FinemotionError, MissingDependencyError
 from finemotion.results import SimulationResult
+from finemotion.studies.loading import load_study
 from finemotion.studies.outputs import output_folder, skip, write_figure, write_json, write_text
 from finemotion.studies.report import fmt, outcome_cell, rates_lines
 from finemotion.studies.runner import StudyResult, run_study
-from finemotion.studies.schema import Run, Study, load_study
+from finemotion.studies.study import Run, Study
 
 __all__ = [
     "CONTROLLERS",
@@ -541,7 +542,7 @@ def _animation(folder: Path, study: Study, runs: Mapping[str, SimulationResult])
 
     nominal = list(study.variants).index(NOMINAL)
     run = next(r for r in study.runs() if r.condition == nominal)
-    setup = build_setup(study.run_scenario(run))
+    setup = build_setup(run.scenario)
     shown = {k: runs[k] for k in _ANIMATED}
     try:
         html = viz.animate(

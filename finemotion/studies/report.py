@@ -17,9 +17,15 @@ import numpy as np
 
 from finemotion.errors import ConfigError, FinemotionError
 from finemotion.results import TRACKING_FRACTION
+from finemotion.studies.figures import (
+    plot_band_error_histogram,
+    plot_outcomes,
+    plot_success_rates,
+    plot_task_sweeps,
+)
 from finemotion.studies.outputs import skip, write_figure, write_json, write_text
 from finemotion.studies.runner import ROW_COLUMNS, StudyResult, wilson_interval
-from finemotion.studies.schema import Study, Task
+from finemotion.studies.study import Study, swept_keys
 
 __all__ = [
     "CAMPAIGN_FORMATS",
@@ -154,7 +160,7 @@ def write_run_outputs(
         from finemotion.studies.build import build_setup
 
         run = next(r for r in study.runs() if r.condition == 0)
-        setup = build_setup(study.run_scenario(run))  # the first condition's surface
+        setup = build_setup(run.scenario)  # the first condition's surface
         first = {
             name: r for (condition, name), r in sorted(result.results.items()) if condition == 0
         }
@@ -389,18 +395,16 @@ def read_campaign_result(folder: Path, study: Study) -> StudyResult:
 
 def _campaign_figures(result: StudyResult) -> list[tuple[str, Any]]:
     """Each figure of a campaign's report: its file name and how it is drawn."""
-    from finemotion import plot
-
     names = list(result.study.controllers)
 
     def success_rates(plt: Any) -> Any:
         fig, ax = plt.subplots(figsize=(7.5, 1.2 + 0.4 * len(names)), layout="constrained")
-        plot.plot_success_rates(result, ax=ax)
+        plot_success_rates(result, ax=ax)
         return fig
 
     def band_error(plt: Any) -> Any:
         fig, ax = plt.subplots(figsize=(7.5, 3.6), layout="constrained")
-        plot.plot_band_error_histogram(result, ax=ax)
+        plot_band_error_histogram(result, ax=ax)
         return fig
 
     out: list[tuple[str, Any]] = [
@@ -408,10 +412,10 @@ def _campaign_figures(result: StudyResult) -> list[tuple[str, Any]]:
         ("band_error.png", band_error),
     ]
     if result.study.tasks:
-        out.append(("sweeps.png", lambda _: plot.plot_task_sweeps(result)))
+        out.append(("sweeps.png", lambda _: plot_task_sweeps(result)))
     parameters = [] if result.study.tasks else _numeric_parameters(result)
     if parameters:
-        out.append(("outcomes.png", lambda _: plot.plot_outcomes(result, parameters)))
+        out.append(("outcomes.png", lambda _: plot_outcomes(result, parameters)))
     return out
 
 
@@ -468,15 +472,6 @@ def _campaign_report(result: StudyResult, table_name: str, figures: Sequence[str
     for name in figures:
         lines += [f"![{name}]({name})", "", f"*{captions[name]}*", ""]
     return "\n".join(lines)
-
-
-def swept_keys(task: Task) -> list[str]:
-    """The columns a task sweeps: its choices among numbers."""
-    return [
-        d.key
-        for d in task.vary
-        if d.kind == "choice" and all(isinstance(v, (int, float)) for v in d.params)
-    ]
 
 
 TOLERATED = 0.8

@@ -1,9 +1,11 @@
 """The one runner of the study layer: every run of every command goes through
 [`run_study`][finemotion.studies.run_study].
 
-A study's runs ([`Study.runs`][finemotion.studies.Study.runs]) are plain data; a
-worker parses, builds ([`finemotion.studies.build`][finemotion.studies.build]) and simulates each
-one and turns
+A study's runs ([`Study.runs`][finemotion.studies.Study.runs]) are plain data, each with its
+scenario parsed and checked; before any run, each scenario is checked on its arm
+([`check_runs`][finemotion.studies.check_runs]), so that a bad condition stops the study
+before it starts. A worker builds ([`finemotion.studies.build`][finemotion.studies.build]) and
+simulates each run as it is (it parses nothing again) and turns
 its [`SimulationResult`][finemotion.SimulationResult] into a row through the one verdict,
 [`SimulationResult.outcome`][finemotion.SimulationResult.outcome]. A run that cannot
 be built, or whose controller raises, is a row with status ``"error"``; a run that
@@ -39,11 +41,14 @@ from finemotion.studies.build import (
     build_hardware,
     build_plant,
     build_setup,
+    check_against_robot,
+    robot_check_key,
 )
 from finemotion.studies.executors import check_executor, open_executor
 from finemotion.studies.journal import Journal
 from finemotion.studies.outputs import output_folder
-from finemotion.studies.schema import Run, Scenario, Study, parse_scenario
+from finemotion.studies.scenario import Scenario
+from finemotion.studies.study import Run, Study
 
 logger = logging.getLogger(__name__)
 
@@ -51,6 +56,7 @@ __all__ = [
     "ROW_COLUMNS",
     "ROW_STATUSES",
     "StudyResult",
+    "check_runs",
     "execute",
     "execute_batch",
     "run_one",
@@ -129,12 +135,8 @@ def execute(
     # run: they go into its row's message, once each, instead of every worker's stderr.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FinemotionWarning)
+        scenario = run.scenario
         try:
-            scenario = parse_scenario(
-                run.scenario,
-                source=run.source,
-                where=f"{run.study}: condition {run.condition}, {run.controller}",
-            )
             result = _simulate(scenario, run.kind)
         except (FinemotionError, ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
             row["message"] = _with_warnings(f"{type(e).__name__}: {e}", caught)
@@ -197,8 +199,8 @@ def run_one(study: Study, controller: str, condition: int | str = 0) -> Simulati
             name="condition",
             value=condition,
         )
-    run = next(r for r in study.runs() if r.condition == index and r.controller == controller)
-    return _simulate(study.run_scenario(run), run.kind)
+    run = study.run(index, controller)
+    return _simulate(run.scenario, run.kind)
 
 
 def _simulate(scenario: Scenario, kind: str) -> SimulationResult:
@@ -215,6 +217,33 @@ def _simulate(scenario: Scenario, kind: str) -> SimulationResult:
         task=setup.task,
         hardware=build_hardware(scenario),
     )
+
+
+def check_runs(study: Study) -> list[Run]:
+    """Every run of ``study``, each scenario parsed and checked on its arm
+    ([`check_against_robot`][finemotion.studies.build.check_against_robot], once per
+    distinct [`robot_check_key`][finemotion.studies.build.robot_check_key]): what
+    [`run_study`][finemotion.studies.run_study] does before any run. A command calls it
+    before it writes anything, so that a bad condition is refused first.
+
+    Raises:
+        ConfigError: a condition that makes an invalid scenario, or one that does not fit
+            its arm, naming the condition, the controller and the ``[vary]`` entry that drew
+            the value, if one did.
+        ModelLoadError: an arm cannot be loaded.
+    """
+    runs = list(study.runs())
+    checked: set[str] = set()
+    for run in runs:
+        key = robot_check_key(run.scenario)
+        if key in checked:
+            continue
+        try:
+            check_against_robot(run.scenario, run.where)
+        except ConfigError as e:
+            raise study.explained(e, run.condition) from e
+        checked.add(key)
+    return runs
 
 
 def execute_batch(
@@ -395,7 +424,9 @@ def run_study(
     Raises:
         JournalMismatchError: ``out`` holds the rows of another question.
         ExecutorError: the executor lost runs; the rows it finished are journaled.
-        ConfigError: a bad executor, worker count or output folder, before any run.
+        ConfigError: a bad executor, worker count or output folder, or a condition that
+            makes an invalid scenario or does not fit its arm
+            ([`check_runs`][finemotion.studies.check_runs]), before any run.
 
     Examples:
         >>> import finemotion as fm
@@ -411,7 +442,7 @@ def run_study(
     check_executor(executor, max_workers)
     note_python_path()  # here, once: the workers that run the conditions stay quiet
     started = time.perf_counter()
-    runs = list(study.runs())
+    runs = check_runs(study)
     journal = None
     if out is not None:
         journal = Journal(

@@ -29,6 +29,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
+from finemotion._validation import whole_multiple
 from finemotion.controllers.design import RK4_BOUND, damping_loop_gain
 from finemotion.errors import FinemotionWarning
 from finemotion.robot import Robot, urdf_file
@@ -130,10 +131,12 @@ def zoo_scenario(
     start = x0 - 0.5 * task["length"] * across
     start[2] = 0.0
     # The plant's RK4 step must resolve the true arm's damping (M^-1 B0 reaches 1.5e4 1/s on
-    # the xArm's wrist): half the stable step, in whole divisions of the control period.
+    # the xArm's wrist): half the stable step, in whole divisions of the control period, and
+    # at most the task's dt.
     period = task["control_period"]
     damping_rate = damping_loop_gain(robot, robot.damping, 1.0, q_ref[None])
-    substeps = max(round(period / task["dt"]), math.ceil(period * damping_rate / (0.5 * RK4_BOUND)))
+    held = whole_multiple(period, task["dt"]) or math.ceil(period / task["dt"])
+    substeps = max(held, math.ceil(period * damping_rate / (0.5 * RK4_BOUND)))
     robot_section: dict[str, Any] = {"q_guess": [float(a) for a in q_ref]}
     if arm.example is not None:
         robot_section["example"] = arm.example
@@ -258,8 +261,8 @@ def _arm_rows(
     """One arm's rows (see `run_zoo`), its runs on ``pool``."""
     from finemotion.controllers.design import design_gains
     from finemotion.studies.build import build_setup
+    from finemotion.studies.loading import parse_study
     from finemotion.studies.runner import run_study
-    from finemotion.studies.schema import parse_study
 
     # What loading says of an arm (friction it will ignore) goes into its rows.
     with warnings.catch_warnings(record=True) as caught:

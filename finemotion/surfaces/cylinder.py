@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.errors import SurfaceSingularityError
 from finemotion.surfaces.plane import _unit
@@ -77,6 +79,11 @@ class CylinderSurface(Surface):
         # Hess xdot = (P xdot - u (u . xdot)) / rho
         rate = (self._projector @ xdot - u * u.dot(xdot)) / rho
         return np.array([rho - self._radius]), u[None, :], rate[None, :]
+
+    def compiled(self) -> list[Any] | None:
+        if STEP is None:
+            return None
+        return [STEP.CylinderSurface(self._point, self._axis, self._radius)]
 
     def __repr__(self) -> str:
         return (

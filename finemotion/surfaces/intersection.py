@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from finemotion._validation import FloatArray
@@ -71,6 +73,15 @@ class IntersectionSurface(Surface):
             np.concatenate([p[1] for p in parts]),
             np.concatenate([p[2] for p in parts]),
         )
+
+    def compiled(self) -> list[Any] | None:
+        parts: list[Any] = []
+        for member in self._surfaces:
+            compiled = member.compiled()
+            if compiled is None:
+                return None
+            parts.extend(compiled)
+        return parts
 
     def __repr__(self) -> str:
         return f"IntersectionSurface{self._surfaces!r}"

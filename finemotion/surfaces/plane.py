@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError
 from finemotion.surfaces.surface import Surface
@@ -53,6 +56,9 @@ class PlaneSurface(Surface):
         self, x: FloatArray, xdot: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         return np.array([self._normal.dot(x - self._point)]), self._gradient, self._zero_rate
+
+    def compiled(self) -> list[Any] | None:
+        return None if STEP is None else [STEP.PlaneSurface(self._point, self._normal)]
 
     def __repr__(self) -> str:
         return f"PlaneSurface(point={self._point.tolist()}, normal={self._normal.tolist()})"

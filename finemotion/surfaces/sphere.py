@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.errors import SurfaceSingularityError
 from finemotion.surfaces.surface import Surface
@@ -69,6 +71,9 @@ class SphereSurface(Surface):
         # Hess xdot = (xdot - u (u . xdot)) / rho
         rate = (xdot - u * u.dot(xdot)) / rho
         return np.array([rho - self._radius]), u[None, :], rate[None, :]
+
+    def compiled(self) -> list[Any] | None:
+        return None if STEP is None else [STEP.SphereSurface(self._center, self._radius)]
 
     def __repr__(self) -> str:
         return f"SphereSurface(center={self._center.tolist()}, radius={self._radius})"

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from finemotion import _validation as check
+from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.errors import ConfigError
 from finemotion.surfaces.surface import Surface
@@ -91,6 +93,11 @@ class WaveSurface(Surface):
                 out[n] += scale * math.sin(p + o * s + 0.5 * n * math.pi)
                 scale *= o
         return self.height + out[0], out[1], out[2], out[3]
+
+    def compiled(self) -> list[Any] | None:
+        if STEP is None:
+            return None
+        return [STEP.WaveSurface(self.amplitude, self.wavelength_x, self.wavelength_y, self.height)]
 
     def __repr__(self) -> str:
         return (

@@ -182,9 +182,9 @@ def plan_on_surface(
     solutions[_PAD] = q0
     solutions += turns.offsets()
     inside = solutions[_PAD : _PAD + times.size]
-    if constraint.partition is None:
+    if constraint.partition is None:  # the trajectory's own task: the caller's is left as it is
         stride = max(1, times.size // 200)
-        constraint.choose_partition(inside[::stride])
+        constraint = constraint.with_partition(constraint.choose_partition(inside[::stride]))
     return SampledJointTrajectory(robot, k_all * h, solutions, end_time=duration, task=constraint)
 
 
