@@ -191,6 +191,14 @@ def whole_multiple(value: float, unit: float) -> int | None:
     return count
 
 
+def steps_of(value: float, unit: float) -> int:
+    """The fewest steps of at most ``unit`` that make ``value``: ``value / unit`` when that is
+    a whole number (by `whole_multiple`'s rule, the one meaning of "a whole multiple"), else
+    its ceiling; at least 1."""
+    whole = whole_multiple(value, unit)
+    return whole if whole is not None else max(1, math.ceil(value / unit))
+
+
 def diagonal_gain(
     value: ArrayLike, size: int, name: str, *, allow_zero: bool = False
 ) -> FloatArray:

@@ -140,6 +140,7 @@ def test_shipped_campaign_is_the_papers_claim():
         "fine_motion_sliding",
         "fine_motion_baumgarte",
         "fine_motion_sampled_sliding",
+        "fine_motion_super_twisting",
         "slotine_li",
         "computed_torque",
     }
@@ -385,7 +386,7 @@ def test_campaign_benchmark_reports_every_executor_and_worker_count(capsys):
     assert set(out["rates"]) == {"local/1", "local/2", "dask/1", "dask/2"}
     for entry in out["rates"].values():
         assert entry["conditions_per_minute"] == pytest.approx(60.0 / entry["elapsed_s"])
-    assert out["controllers"] == 5
+    assert out["controllers"] == len(load_study("paper_claim").controllers) == 6
     assert out["local_speedup_1_to_2"] == pytest.approx(
         out["rates"]["local/2"]["conditions_per_minute"]
         / out["rates"]["local/1"]["conditions_per_minute"]

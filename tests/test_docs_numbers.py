@@ -159,6 +159,7 @@ NAMES = {
     "fine_motion_sliding": "fine motion + the paper's sliding mode",
     "fine_motion_baumgarte": "fine motion + Baumgarte",
     "fine_motion_sampled_sliding": "fine motion + the sampled-control stabilizer",
+    "fine_motion_super_twisting": "fine motion + super-twisting",
     "slotine_li": f"Slotine{DASH}Li",
     "computed_torque": "computed torque",
 }
@@ -195,6 +196,7 @@ def campaign_lines(name: str) -> list[str]:
     elbow = table["robot.q_guess[1]"] > 0  # elbow down: q2 > 0
     if name == "paper_claim":
         sliding, sampled = by["fine_motion_sliding"], by["fine_motion_sampled_sliding"]
+        twisting = by["fine_motion_super_twisting"]
         ct, baumgarte = by["computed_torque"], by["fine_motion_baumgarte"]
         rate = {
             p: 100 * sliding.loc[sliding["control_period"] == p, "success"].mean()
@@ -212,6 +214,8 @@ def campaign_lines(name: str) -> list[str]:
             f"median {band.median():.2g} mm)",
             f"{rate[1e-3]:.1f} % success at\n  1 ms and {rate[2e-3]:.0f} % at 2 ms",
             f"(band error at most {1e3 * sampled['band_error_m'].max():.3f} mm)",
+            f"band error\n  at most {1e3 * twisting['band_error_m'].max():.3f} mm, median "
+            f"{1e3 * twisting['band_error_m'].median():.3f} mm",
             f"(band error at most {1e3 * ct['band_error_m'].max():.2f} mm)",
             f"in {100 * ct['contact'].mean():.0f} % of the conditions",
             f"({ct_down:.0f} % success elbow down,\n  {ct_up:.0f} % elbow up)",

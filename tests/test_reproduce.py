@@ -36,8 +36,15 @@ def test_summary_has_every_run_and_assumption(full):
     summary = json.loads((out / "summary.json").read_text())
     assert printed == summary
     rows = rows_of(summary)
-    assert set(rows) == {(v, c) for v in fm.studies.paper_study().variants for c in CONTROLLERS}
-    assert len(rows) == 60
+    study = fm.studies.paper_study()
+    assert set(CONTROLLERS) < set(study.controllers)  # the claims' five, and super-twisting
+    assert set(rows) == {(v, c) for v in study.variants for c in study.controllers}
+    assert len(rows) == 12 * 6
+    # Beyond the paper: the super-twisting stabilizer holds the band in the main variants.
+    for variant in ("nominal", "sampled 1 ms", "sampled 2 ms"):
+        row = rows[(variant, "fine_motion_super_twisting")]
+        assert row["success"], (variant, row["reason"])
+        assert row["band_error_m"] < 2.5e-4  # its designed bound on phi, 2.5e-3 / nu
     assert summary["study"] == "paper_study"
     scenario = summary["scenario"]
     assert scenario["surface"]["point"] == [1.2, 0.0, 0.0]
@@ -103,7 +110,7 @@ def test_report_states_each_claim_and_shows_the_figures(full):
         assert claim["measured"] in report
     assert "## Sensitivity" in report
     sensitivity = report.split("## Sensitivity")[1].split("##")[0]
-    assert sum(line.startswith("| ") for line in sensitivity.splitlines()) == 1 + 60
+    assert sum(line.startswith("| ") for line in sensitivity.splitlines()) == 1 + 12 * 6
     for row in summary["runs"]:
         verdict = "success" if row["success"] else f"fail: {row['reason']}"
         assert f"| {row['variant']} | {row['controller']} | {verdict} |" in report
@@ -152,7 +159,7 @@ def test_sampled_sliding_mode_law():
 
 def test_the_paper_study_file_and_its_quick_grid():
     full = fm.studies.paper_study()
-    assert list(full.controllers) == list(CONTROLLERS)
+    assert list(full.controllers) == [*CONTROLLERS, "fine_motion_super_twisting"]
     assert list(full.variants)[:3] == list(MAIN_VARIANTS)
     assert full.samples == 12
     quick = fm.studies.paper_study(quick=True)
@@ -241,7 +248,8 @@ def test_reproduce_on_mujoco_gives_the_same_table_but_for_what_contact_changes(
     assert pinocchio["scenario"][""]["plant"] == "pinocchio"
     assert [c["verdict"] for c in mujoco["claims"]] == [c["verdict"] for c in pinocchio["claims"]]
     on_mujoco = rows_of(mujoco)
-    assert set(on_mujoco) == {(v, c) for v in QUICK_VARIANTS for c in CONTROLLERS}
+    controllers = (*CONTROLLERS, "fine_motion_super_twisting")
+    assert set(on_mujoco) == {(v, c) for v in QUICK_VARIANTS for c in controllers}
     for key, b in on_mujoco.items():
         a = rows_of(pinocchio)[key]
         assert (a["contact"], a["success"], a["status"]) == (

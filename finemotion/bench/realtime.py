@@ -216,8 +216,9 @@ def _check_realtime(robot: str, rate: float, duration: float) -> tuple[float, in
         )
     rate = check.positive(rate, "rate")
     duration = check.positive(duration, "duration")
-    periods = round(duration * rate)
-    if periods < 1 or abs(periods - duration * rate) > 1e-9 * max(1.0, duration * rate):
+    whole = check.whole_multiple(duration * rate, 1.0)
+    periods = 0 if whole is None else whole
+    if whole is None:
         raise ConfigError(
             f"duration x rate must be a whole number of periods >= 1, got {duration:g} s x "
             f"{rate:g} Hz = {duration * rate:g}",
@@ -306,7 +307,7 @@ def realtime_loop(
     study = load_study(STEP_STUDIES[robot])
     scenario = study.scenario
     top = scenario.values[""]
-    substeps = max(1, math.ceil(period / top["dt"] - 1e-9))
+    substeps = check.steps_of(period, top["dt"])
     if periods * substeps > MAX_STEPS:
         raise ConfigError(
             f"{periods:,} periods of {substeps:,} plant steps (dt = {top['dt']:g} s) exceed the "

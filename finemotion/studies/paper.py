@@ -2,9 +2,10 @@
 
 The study is the shipped scenario file ``paper_study`` (section 6 of the paper: the 2-DOF
 arm, the mirror at 1 mm, the controllers' model 10 % light, the tool starting 0.1 m behind;
-the choices the paper leaves open are written there). Its five controllers run under every
-one of its variants: the nominal conditions under continuous control, the same sampled at
-1 and 2 ms, and a sensitivity grid. This module only judges the paper's four claims from
+the choices the paper leaves open are written there). Its controllers (the paper's five,
+and fine motion with the super-twisting stabilizer) run under every one of its variants:
+the nominal conditions under continuous control, the same sampled at 1 and 2 ms, and a
+sensitivity grid. This module only judges the paper's four claims from
 the rows (each row's verdict is [`SimulationResult.outcome`][finemotion.SimulationResult.outcome])
 and writes the report and the figures.
 """

@@ -148,7 +148,7 @@ def plan_on_surface(
             name="ik_starts",
             value=ik_starts,
         )
-    n_steps = max(math.ceil(duration / h - 1e-9), 5)
+    n_steps = max(check.steps_of(duration, h), 5)
     times = np.linspace(0.0, duration, n_steps + 1)
     h = float(times[1] - times[0])
     if q_guess is None:
