@@ -675,14 +675,16 @@ RERUN = {
 each with a different effect in the realistic one, none with a run that diverged."""
 
 AMPLIFYING = {
-    "paper_claim": {"fine_motion_sliding"},
+    "paper_claim": {"fine_motion_sliding", "fine_motion_super_twisting"},
     "paper_claim_continuous": set(),
     "paper_claim_realistic": {"fine_motion_sliding", "fine_motion_predicted_observer_robust"},
 }
-"""The runs that amplify rounding: the paper's sliding mode sampled at 1-2 ms chatters, and
-the robust adaptation's dead zone switches on a threshold. Under the arithmetic of another
-machine (tests/perturbed_arithmetic.py: OpenBLAS's Haswell or SSE kernels, numpy's AVX2 or
-baseline SIMD) their metrics move by up to 40 %, those of every other run by at most 2e-8."""
+"""The runs that amplify rounding: the paper's sliding mode sampled at 1-2 ms chatters, the
+super-twisting stabilizer integrates sign(sigma) about sigma = 0, and the robust adaptation's
+dead zone switches on a threshold. Under the arithmetic of another machine
+(tests/perturbed_arithmetic.py: OpenBLAS's Haswell or SSE kernels, numpy's AVX2 or baseline
+SIMD) their metrics move by up to 40 % (super-twisting's band error by 0.12 %), those of every
+other run by at most 2e-8."""
 
 REL = 1e-6
 """Floats of the other runs: within a relative 1e-6 of the stored ones (50 times the largest
