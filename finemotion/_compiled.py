@@ -2,12 +2,13 @@
 
 The extension ``finemotion._step`` (``src/step.cpp``, built at install by scikit-build-core
 with nanobind against the Pinocchio library of the ``pin`` wheel) runs the loops of
-``finemotion.loop.run_sampled`` and ``simulation``'s continuous RK4 loop operation by operation, for
+``finemotion.loop.run_sampled`` and of ``simulation``'s continuous RK4 operation by
+operation, for
 
 - the controllers [`FineMotionController`][finemotion.FineMotionController],
   [`SlotineLiController`][finemotion.SlotineLiController] and
   [`ComputedTorqueController`][finemotion.ComputedTorqueController], every option;
-- the five shipped stabilizers;
+- every shipped stabilizer ([`KINDS`][finemotion.stabilizers.KINDS]);
 - plane, sphere, cylinder and wave surfaces, and intersections of them;
 - a [`FreePlant`][finemotion.FreePlant], alone or with a [`Push`][finemotion.Push];
 - RK4, sampled or continuous, without [`Hardware`][finemotion.Hardware] (a progress bar

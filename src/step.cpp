@@ -1,7 +1,9 @@
 // finemotion._step: the simulation loop of finemotion.simulate, compiled.
 //
-// The Python implementation (finemotion/simulation.py, finemotion/controllers/*.py,
-// finemotion/stabilizers/*.py, finemotion/surfaces/*.py) is the reference: this file
+// The Python implementation (finemotion/loop.py, finemotion/simulation.py,
+// finemotion/controllers/*.py, finemotion/stabilizers/*.py, finemotion/surfaces/*.py) is the
+// reference, and each of those classes builds its compiled form (its `compiled()`: the typed
+// structs bound below, from stabilizers.hpp and surfaces.hpp, checked by checks.hpp): this file
 // follows it operation by operation (the laws in controller.cpp, the tool point and the plant
 // in kinematics.cpp, the loop here), and tests/test_compiled.py holds the two equal.
 // It covers RK4 runs, sampled or continuous, of the fine-motion, Slotine-Li and
