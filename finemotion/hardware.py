@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -192,6 +192,41 @@ class Hardware:
                 name="torque_limits",
                 value=self.torque_limits,
             )
+
+    def joint_levels(self, nv: int) -> dict[str, FloatArray | None]:
+        """The per-joint levels on an arm of ``nv`` joints, each of shape (nv,): the fields of
+        `_PER_JOINT` (``None`` when off; ``torque_limits = "urdf"`` is the arm's, ``None``
+        here), ``stribeck_friction`` defaulting to ``coulomb_friction``.
+
+        Raises:
+            ConfigError: a level of another size, a negative one (a non-positive limit), or
+                a Stribeck level below Coulomb's.
+        """
+        limits = self.torque_limits
+        levels: dict[str, FloatArray | None] = {
+            "torque_noise": _per_joint(self.torque_noise, nv, "torque_noise"),
+            "torque_limits": None
+            if limits is None or isinstance(limits, str)
+            else _per_joint(limits, nv, "torque_limits", allow_zero=False),
+            "torque_rate_limit": None
+            if self.torque_rate_limit is None
+            else _per_joint(self.torque_rate_limit, nv, "torque_rate_limit", allow_zero=False),
+            "viscous_friction": _per_joint(self.viscous_friction, nv, "viscous_friction"),
+        }
+        coulomb = _per_joint(self.coulomb_friction, nv, "coulomb_friction")
+        stribeck = (
+            coulomb.copy()
+            if self.stribeck_friction is None
+            else _per_joint(self.stribeck_friction, nv, "stribeck_friction")
+        )
+        if np.any(stribeck < coulomb):
+            raise ConfigError(
+                "stribeck_friction (the breakaway level) must be >= coulomb_friction on every "
+                f"joint, got {stribeck.tolist()} against {coulomb.tolist()}",
+                name="stribeck_friction",
+                value=self.stribeck_friction,
+            )
+        return levels | {"coulomb_friction": coulomb, "stribeck_friction": stribeck}
 
     @property
     def active(self) -> bool:
@@ -523,33 +558,20 @@ class HardwareLoop:
             observer = VelocityObserver(self.period, float(h.velocity_cutoff or 0.0))
             self.velocity = ObservedVelocity(observer, self.model)
         self.delay = Delay(h.delay_periods)
-        sigma = _per_joint(h.torque_noise, nv, "torque_noise")
+        levels = h.joint_levels(nv)
+        sigma = cast(FloatArray, levels["torque_noise"])
         self.torque_noise = GaussianNoise(sigma, self.rng) if np.any(sigma > 0.0) else None
-        self.rate_limit = None
-        if h.torque_rate_limit is not None:
-            rate = _per_joint(h.torque_rate_limit, nv, "torque_rate_limit", allow_zero=False)
-            self.rate_limit = RateLimit(rate, self.period)
+        rate = levels["torque_rate_limit"]
+        self.rate_limit = None if rate is None else RateLimit(rate, self.period)
         self.saturation = None
         if isinstance(h.torque_limits, str):
             self.saturation = Saturation(_per_joint(self.robot.torque_limits, nv, "torque_limits"))
-        elif h.torque_limits is not None:
-            limits = _per_joint(h.torque_limits, nv, "torque_limits", allow_zero=False)
-            self.saturation = Saturation(limits)
+        elif levels["torque_limits"] is not None:
+            self.saturation = Saturation(levels["torque_limits"])
         self.lag = ActuatorLag(h.actuator_lag)
-        coulomb = _per_joint(h.coulomb_friction, nv, "coulomb_friction")
-        stribeck = (
-            coulomb.copy()
-            if h.stribeck_friction is None
-            else _per_joint(h.stribeck_friction, nv, "stribeck_friction")
-        )
-        if np.any(stribeck < coulomb):
-            raise ConfigError(
-                "stribeck_friction (the breakaway level) must be >= coulomb_friction on every "
-                f"joint, got {stribeck.tolist()} against {coulomb.tolist()}",
-                name="stribeck_friction",
-                value=h.stribeck_friction,
-            )
-        viscous = _per_joint(h.viscous_friction, nv, "viscous_friction")
+        coulomb = cast(FloatArray, levels["coulomb_friction"])
+        stribeck = cast(FloatArray, levels["stribeck_friction"])
+        viscous = cast(FloatArray, levels["viscous_friction"])
         self.joint_friction = JointFriction(coulomb, viscous, stribeck, h.stribeck_velocity)
         self._sent: FloatArray | None = None
         self._started = False

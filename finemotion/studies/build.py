@@ -134,14 +134,15 @@ def check_against_robot(scenario: Scenario, where: str) -> None:
                 value=value,
             )
     hardware = build_hardware(scenario)
-    problem = None if hardware is None else _per_joint_problem(hardware, robot.nv)
-    if problem is not None:
-        message, name, value = problem
-        raise ConfigError(
-            f"{where}: [hardware] on {robot.name} (nv = {robot.nv}): {message}",
-            name=name,
-            value=value,
-        )
+    if hardware is not None:
+        try:
+            hardware.joint_levels(robot.nv)
+        except ConfigError as e:
+            raise ConfigError(
+                f"{where}: [hardware] on {robot.name} (nv = {robot.nv}): {e}",
+                name=e.name,
+                value=e.value,
+            ) from e
 
 
 def robot_check_key(scenario: Scenario) -> str:
@@ -172,41 +173,6 @@ def robot_check_key(scenario: Scenario) -> str:
         sort_keys=True,
         default=repr,
     )
-
-
-_PER_JOINT = (
-    "torque_noise",
-    "torque_limits",
-    "torque_rate_limit",
-    "coulomb_friction",
-    "viscous_friction",
-    "stribeck_friction",
-)
-"""The [`Hardware`][finemotion.Hardware] levels given as one number or one per joint."""
-
-
-def _per_joint_problem(hardware: Hardware, nv: int) -> tuple[str, str, Any] | None:
-    """What the run's hardware loop would refuse of ``hardware`` on an arm of ``nv``
-    joints, as (message, name, value), or ``None``."""
-    levels: dict[str, FloatArray] = {}
-    for name in _PER_JOINT:
-        value = getattr(hardware, name)
-        if value is None or isinstance(value, str):  # off, or the URDF's own limits
-            continue
-        level = np.asarray(value, dtype=float)
-        if level.ndim and level.shape != (nv,):
-            return f"{name} must have shape ({nv},), got shape {level.shape}", name, value
-        levels[name] = np.broadcast_to(level, (nv,))
-    coulomb = levels["coulomb_friction"]
-    stribeck = levels.get("stribeck_friction", coulomb)
-    if np.any(stribeck < coulomb):
-        return (
-            "stribeck_friction (the breakaway level) must be >= coulomb_friction on every "
-            f"joint, got {stribeck.tolist()} against {coulomb.tolist()}",
-            "stribeck_friction",
-            hardware.stribeck_friction,
-        )
-    return None
 
 
 # ---------------------------------------------------------------------- the setup
