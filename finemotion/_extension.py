@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ["STEP", "WHY", "step_module"]
+__all__ = ["STEP", "WHY"]
 
 
 def _load() -> tuple[Any, str]:
@@ -40,8 +40,3 @@ def _load() -> tuple[Any, str]:
 
 STEP, WHY = _load()
 """The extension module (``None`` when it cannot be used) and why not (``""`` when it can)."""
-
-
-def step_module() -> Any:
-    """The extension module, or ``None``: what a ``compiled()`` method builds its struct from."""
-    return STEP
