@@ -45,6 +45,7 @@ from finemotion.errors import (
     IKError,
     ImmutableError,
     IndefiniteModelError,
+    InfeasibleSpecWarning,
     InvalidArrayError,
     JournalMismatchError,
     MetricNotMeasuredError,
@@ -57,6 +58,7 @@ from finemotion.errors import (
     ProjectionError,
     RenderError,
     RenderTimeoutError,
+    RoundingLevelInertiaWarning,
     SimulationDivergedError,
     SingularConstraintError,
     SurfaceSingularityError,
@@ -66,6 +68,7 @@ from finemotion.errors import (
     URDFNotFoundError,
     URDFParseError,
 )
+from finemotion.frontend import FrontEnd
 from finemotion.hardware import Hardware, VelocityObserver
 from finemotion.identification import ExcitationData, Identification, identify, record_excitation
 from finemotion.kinematics import ToolKinematics, solve_newton
@@ -82,6 +85,7 @@ from finemotion.results import STATUSES, TRACKING_FRACTION, Outcome, SimulationR
 from finemotion.robot import Payload, Robot, paper_arm, urdf_file
 from finemotion.robot_source import RobotSource
 from finemotion.simulation import INTEGRATORS, MAX_STEPS, simulate
+from finemotion.spec import ArmSpec
 from finemotion.stabilizers import *  # noqa: F403 (every stabilizer, by the package's __all__)
 from finemotion.surfaces import (
     CylinderSurface,
@@ -130,6 +134,7 @@ __all__ = [
     "STATUSES",
     "TRACKING_FRACTION",
     "AmbiguousFrameError",
+    "ArmSpec",
     "BaseParameters",
     "CartesianPath",
     "Command",
@@ -151,6 +156,7 @@ __all__ = [
     "FolderLockedError",
     "FrameNotFoundError",
     "FreePlant",
+    "FrontEnd",
     "FunctionPath",
     "GainDesign",
     "Hardware",
@@ -159,6 +165,7 @@ __all__ = [
     "ImmutableError",
     "ImplicitSurface",
     "IndefiniteModelError",
+    "InfeasibleSpecWarning",
     "IntersectionSurface",
     "InvalidArrayError",
     "JointSample",
@@ -188,6 +195,7 @@ __all__ = [
     "RestToRest",
     "Robot",
     "RobotSource",
+    "RoundingLevelInertiaWarning",
     "SampledJointTrajectory",
     "SequencePath",
     "SimulationDivergedError",

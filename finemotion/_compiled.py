@@ -94,6 +94,10 @@ def _why_not(plant: Plant, controller: Controller) -> str:
             f"the plant {type(plant).__name__} has no compiled step here (a FreePlant has one, "
             "alone or with a Push: an external force other than a Push has no compiled form)"
         )
+    if controller.front_end is not None:
+        return (
+            "the controller's front end (spec=) has no compiled form: its run takes the Python path"
+        )
     constraint = controller.constraint
     stabilizer = getattr(controller, "stabilizer", None)
     if constraint is not None and constraint.surface.compiled() is None:
@@ -197,7 +201,8 @@ def compiled_run(
         return None, f"the integrator {integrator!r} has no compiled step (only 'rk4')"
     if hardware is not None:
         return None, "a run through Hardware has no compiled step"
-    plant_form, law = plant.compiled(), controller.compiled()
+    plant_form = plant.compiled()
+    law = None if controller.front_end is not None else controller.compiled()
     if plant_form is None or law is None:
         return None, _why_not(plant, controller)
     kernel = _STEP.Run(

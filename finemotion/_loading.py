@@ -6,6 +6,9 @@ for [`Robot.from_urdf`][finemotion.Robot.from_urdf] and
 are read from the XML (urdfdom reads a mass written as text or ``nan`` as 0), each moving
 body (fixed links merged) must be physical, joint axes non-zero, damping non-negative,
 ``<mimic>`` joints locked, and the mass matrix positive definite at the reference posture.
+An inertial value that breaks a physical rule only at the rounding level of the arm's own
+values (`INERTIA_TOLERANCE`) loads, repaired, with a
+[`RoundingLevelInertiaWarning`][finemotion.RoundingLevelInertiaWarning].
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from finemotion.errors import (
     MimicJointError,
     ModelLoadError,
     NonPhysicalModelError,
+    RoundingLevelInertiaWarning,
     UnknownRobotError,
     UnmodelledFrictionWarning,
     URDFNotFoundError,
@@ -74,8 +78,24 @@ LOCKED_EXAMPLE_JOINTS = {
 FIXED_BASE_EXAMPLES = frozenset({"so100"})
 
 INERTIA_TOLERANCE = 1e-6
-"""Relative tolerance of the triangle inequality and of positive semi-definiteness of a
-rotational inertia (relative to its trace)."""
+"""Relative tolerance of the physical rules on inertial values: a mass >= 0, principal
+moments >= 0 that obey the triangle inequality.
+
+Values may miss a rule by this fraction of their own scale (the sum of their absolute
+principal moments) unremarked, and by this fraction of the arm's scale (`ArmScale`: the
+moving bodies' total mass [kg] and summed principal moments [kg m^2]) with a
+[`RoundingLevelInertiaWarning`][finemotion.RoundingLevelInertiaWarning], repaired; beyond,
+the model is refused.
+
+Why 1e-6: URDF files write inertial values with 5 to 7 significant digits (Rethink's Sawyer:
+``ixx="0.022398"``), a rounding of 5e-7 to 5e-5 of each value, so a breach below 1e-6 of the
+arm's own values is below the precision the arm is described with, and its repair moves no
+principal moment by more than that. Vendors' placeholder links are of this kind: Sawyer's
+``right_l1_2`` (1e-8 kg, all six inertia entries 1e-8 kg m^2) misses the triangle inequality
+by 3e-8 kg m^2, 9e-8 of Sawyer's 0.33 kg m^2. Double-precision rounding (2.2e-16 per
+operation, a few hundred of them in the products of rotations and the sums that merge links)
+is far inside, so numerical noise always passes; a value 10 % off on any link that carries
+more than 1e-5 of the arm's inertia, or a sign error, is far outside."""
 
 MASS_MATRIX_TOLERANCE = 1e-12
 """The smallest eigenvalue of ``M`` at the reference posture must exceed this times its
@@ -108,32 +128,216 @@ def damping_ok(damping: float) -> bool:
     return math.isfinite(damping) and damping >= 0.0
 
 
-def inertia_problem(inertia: np.ndarray, *, definite: bool) -> tuple[str, str] | None:
-    """The rule a rotational inertia about its centre of mass breaks, or ``None``.
+LINK_MASS_RULE = "mass must be a finite number >= 0"
+SEMI_DEFINITE_RULE = "rotational inertia must be positive semi-definite"
+TRIANGLE_RULE = (
+    "principal moments must obey the triangle inequality (Ixx + Iyy >= Izz and the like)"
+)
+
+
+@dataclass(frozen=True)
+class ArmScale:
+    """The size of an arm, against which a breach of a physical rule is judged.
+
+    Attributes:
+        mass: the moving bodies' total mass (absolute values, finite ones) [kg].
+        inertia: the sum of the moving bodies' absolute principal moments about their
+            centres of mass (finite ones) [kg m^2].
+    """
+
+    mass: float
+    inertia: float
+
+    @classmethod
+    def of(cls, model: pin.Model) -> ArmScale:
+        """The scale of ``model``'s moving bodies (fixed links merged), as loaded."""
+        masses, moments = [], []
+        for j in range(1, model.njoints):
+            body = model.inertias[j]
+            inertia = np.array(body.inertia)
+            if math.isfinite(float(body.mass)):
+                masses.append(abs(float(body.mass)))
+            if np.isfinite(inertia).all():
+                moments.append(float(np.abs(np.linalg.eigvalsh(inertia)).sum()))
+        return cls(mass=math.fsum(masses), inertia=math.fsum(moments))
+
+
+@dataclass(frozen=True)
+class Breach:
+    """A physical rule that inertial values break, and by how much.
+
+    Attributes:
+        rule: the rule, in words.
+        value: the values found, in words.
+        size: by how much they miss the rule [``unit``].
+        allowed: the largest breach at the arm's rounding level, `INERTIA_TOLERANCE` times
+            its scale [``unit``].
+        unit: ``"kg"`` or ``"kg m^2"``.
+    """
+
+    rule: str
+    value: str
+    size: float
+    allowed: float
+    unit: str
+
+    def rounding_level(self) -> bool:
+        """Whether the breach is at the arm's rounding level: ``size <= allowed``."""
+        return self.size <= self.allowed
+
+
+@dataclass(frozen=True)
+class InertialVerdict:
+    """What the physical rules say of one link's or body's inertial values.
+
+    Attributes:
+        refused: the first rule broken beyond the arm's rounding level, or ``None``.
+        breaches: the rules broken at the rounding level, repaired in ``mass`` and
+            ``inertia``.
+        mass: the mass that keeps the rules [kg] (the given one unless it was below 0).
+        inertia: the rotational inertia about the centre of mass that keeps them, shape
+            (3, 3) [kg m^2] (the given one, unchanged, unless a moment was repaired).
+        repaired: what the repair changed, in words (empty without breaches).
+    """
+
+    refused: Breach | None
+    breaches: tuple[Breach, ...]
+    mass: float
+    inertia: np.ndarray
+    repaired: str
+
+
+def _listed(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+
+
+def judge_inertial(
+    mass: float,
+    inertia: np.ndarray,
+    *,
+    definite: bool,
+    arm: ArmScale,
+    mass_text: str | None = None,
+) -> InertialVerdict:
+    """The physical rules applied to a mass and a rotational inertia about the centre of mass.
+
+    The rules: a finite inertia; a mass ``m >= 0``; principal moments ``I1 <= I2 <= I3``
+    with ``I1 >= 0`` and ``I1 + I2 >= I3`` (the triangle inequality); with ``definite``
+    (a moving body), also ``I1 > INERTIA_TOLERANCE (|I1| + |I2| + |I3|)``. A breach of
+    one of the ``>=`` rules has a size: ``-m``, ``-I1`` or ``I3 - I1 - I2``. Up to
+    `INERTIA_TOLERANCE` of the values' own scale ``|I1| + |I2| + |I3|`` it passes
+    unremarked (for a mass, whose own scale is ``|m|``, never). Up to `INERTIA_TOLERANCE`
+    of the arm's scale it is repaired to the nearest values that keep the rule, in the
+    same principal axes: ``m`` or ``I1`` raised to 0, and a triangle deficit
+    ``d = I3 - I1 - I2`` shared as ``(I1 + d/3, I2 + d/3, I3 - d/3)`` (the nearest moments
+    with ``I1 + I2 >= I3``). Beyond, or for the strict rules, the values are refused.
 
     Args:
+        mass: finite [kg].
         inertia: shape (3, 3) [kg m^2].
         definite: require positive definiteness (a moving body); else semi-definiteness
             (a link, which may be a point mass).
-
-    Returns:
-        ``(rule, value)`` in words, or ``None`` when the inertia is physical.
+        arm: the scale of the arm the values belong to.
+        mass_text: how the mass is written, for the messages (default: the number).
     """
     if not np.isfinite(inertia).all():
-        return "rotational inertia must be finite", str(np.asarray(inertia).tolist())
-    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-    scale = float(np.abs(moments).sum())
-    shown = "principal moments [" + ", ".join(f"{m:.6g}" for m in moments) + "] kg m^2"
-    if definite and not moments[0] > INERTIA_TOLERANCE * scale:
-        return "rotational inertia must be positive definite", shown
-    if moments[0] < -INERTIA_TOLERANCE * scale:
-        return "rotational inertia must be positive semi-definite", shown
-    if moments[0] + moments[1] < moments[2] - INERTIA_TOLERANCE * scale:
-        return (
-            "principal moments must obey the triangle inequality (Ixx + Iyy >= Izz and the like)",
-            shown,
-        )
-    return None
+        shown = str(np.asarray(inertia).tolist())
+        return _refused(Breach("rotational inertia must be finite", shown, math.inf, 0.0, ""))
+    breaches = []
+    kept_mass = mass
+    if mass < 0.0:
+        shown = mass_text or f"{mass:g} kg"
+        breach = Breach(LINK_MASS_RULE, shown, -mass, INERTIA_TOLERANCE * arm.mass, "kg")
+        if not breach.rounding_level():
+            return _refused(breach)
+        breaches.append(breach)
+        kept_mass = 0.0
+    given, axes = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    moments, shown = given, f"principal moments {_listed(given)} kg m^2"
+    own, allowed = INERTIA_TOLERANCE * float(np.abs(given).sum()), INERTIA_TOLERANCE * arm.inertia
+    if moments[0] < -own:
+        breach = Breach(SEMI_DEFINITE_RULE, shown, -float(moments[0]), allowed, "kg m^2")
+        if not breach.rounding_level():
+            return _refused(breach)
+        breaches.append(breach)
+        moments = np.maximum(moments, 0.0)
+    deficit = float(moments[2] - moments[0] - moments[1])
+    if deficit > own:
+        breach = Breach(TRIANGLE_RULE, shown, deficit, allowed, "kg m^2")
+        if not breach.rounding_level():
+            return _refused(breach)
+        breaches.append(breach)
+        moments = moments + deficit / 3.0 * np.array([1.0, 1.0, -1.0])
+    if definite and not moments[0] > INERTIA_TOLERANCE * float(np.abs(moments).sum()):
+        strict = Breach("rotational inertia must be positive definite", shown, math.inf, 0.0, "")
+        return _refused(strict)
+    changes = [f"mass {mass:.6g} -> 0 kg"] if kept_mass != mass else []
+    kept = inertia
+    if moments is not given:
+        changes.append(f"principal moments {_listed(given)} -> {_listed(moments)} kg m^2")
+        kept = (axes * moments) @ axes.T
+    return InertialVerdict(None, tuple(breaches), kept_mass, kept, ", ".join(changes))
+
+
+def _refused(breach: Breach) -> InertialVerdict:
+    return InertialVerdict(breach, (), math.nan, np.full((3, 3), math.nan), "")
+
+
+@dataclass(frozen=True)
+class Repair:
+    """A link's or body's inertial values repaired: the breaches, and the change of its body.
+
+    Attributes:
+        link: the link, or the first link of the body.
+        joint: the joint that moves it.
+        breaches: the rules broken at the arm's rounding level.
+        repaired: what the repair changed, in words.
+        body: the index of that joint, whose body changes.
+        change: what the body's dynamic parameters gain, shape (10,) (Pinocchio's
+            ``(m, m c, I)``, ``I`` about the joint frame).
+    """
+
+    link: str
+    joint: str
+    breaches: tuple[Breach, ...]
+    repaired: str
+    body: int
+    change: np.ndarray
+
+
+def apply_repairs(model: pin.Model, repairs: Sequence[Repair]) -> None:
+    """Add each repair's change to its body of ``model`` (which the loader owns)."""
+    for repair in repairs:
+        params = model.inertias[repair.body].toDynamicParameters() + repair.change
+        model.inertias[repair.body] = pin.Inertia.FromDynamicParameters(params)
+
+
+def warn_rounding_level(repairs: Sequence[Repair], source: str, arm: ArmScale) -> None:
+    """Warn once ([`RoundingLevelInertiaWarning`][finemotion.RoundingLevelInertiaWarning])
+    if any link's or body's inertial values were repaired, naming each with its breaches."""
+    if not repairs:
+        return
+    listed = "; ".join(
+        f"link '{r.link}' (moved by joint '{r.joint}'): "
+        + ", ".join(f"{b.rule}, missed by {b.size:.3g} {b.unit}" for b in r.breaches)
+        + f" ({r.repaired})"
+        for r in repairs
+    )
+    warnings.warn(
+        RoundingLevelInertiaWarning(
+            f"'{source}': {listed}. Each breach is at most {INERTIA_TOLERANCE:g} of the "
+            f"arm's own values (its moving bodies' {arm.mass:.4g} kg, their principal moments' "
+            f"sum {arm.inertia:.4g} kg m^2), the rounding level of a URDF's numbers: the model "
+            "is loaded with the nearest values that keep the rules (a mass or principal "
+            "moment below 0 raised to 0, a triangle inequality's largest moment lowered and "
+            "the other two raised by a third of its deficit)",
+            source=source,
+            violations=[(r.link, b.rule, b.size) for r in repairs for b in r.breaches],
+            mass_tolerance=INERTIA_TOLERANCE * arm.mass,
+            inertia_tolerance=INERTIA_TOLERANCE * arm.inertia,
+        ),
+        stacklevel=4,
+    )
 
 
 # ---------------------------------------------------------------------- the URDF text
@@ -143,6 +347,7 @@ def inertia_problem(inertia: np.ndarray, *, definite: bool) -> tuple[str, str] |
 class _Link:
     mass: str | None  # the text of <mass value>, None without <inertial>
     inertia: dict[str, str]
+    origin: dict[str, str] = field(default_factory=dict)  # <inertial><origin xyz rpy>
 
 
 @dataclass(frozen=True)
@@ -183,9 +388,11 @@ def read_urdf_text(path: Path) -> UrdfText:
         inertial = link.find("inertial")
         mass = None if inertial is None else inertial.find("mass")
         moments = None if inertial is None else inertial.find("inertia")
+        origin = None if inertial is None else inertial.find("origin")
         links[link.get("name", "")] = _Link(
             mass=None if inertial is None else ("0" if mass is None else mass.get("value", "")),
             inertia={} if moments is None else dict(moments.attrib),
+            origin={} if origin is None else dict(origin.attrib),
         )
     joints = {}
     for joint in root.findall("joint"):
@@ -427,6 +634,9 @@ def build_urdf_model(
     Raises:
         URDFNotFoundError, URDFParseError, FloatingBaseError, ConfigError (unknown or
         multi-DOF locked joints), MimicJointError, NonPhysicalModelError.
+
+    Warns:
+        RoundingLevelInertiaWarning: inertial values repaired (see `judge_inertial`).
     """
     path = Path(path)
     source = reference or str(path)
@@ -483,8 +693,12 @@ def build_urdf_model(
         )
     else:
         q0 = q_ref
-    check_urdf_text(reduced, text, source, set(locked))
-    check_bodies(reduced, source)
+    arm = ArmScale.of(reduced)
+    repairs = check_urdf_text(reduced, text, source, set(locked), arm)
+    apply_repairs(reduced, repairs)
+    body_repairs = check_bodies(reduced, source, arm)
+    apply_repairs(reduced, body_repairs)
+    warn_rounding_level([*repairs, *body_repairs], source, arm)
     return LoadedModel(reduced, positions, q0)
 
 
@@ -551,37 +765,35 @@ def _is_mimic(text: UrdfText, name: str) -> bool:
     return joint is not None and joint.mimic is not None
 
 
-def _moving_links(model: pin.Model) -> dict[str, str]:
-    """Link name -> the joint that moves it, for the links not fixed to the world."""
-    return {
-        f.name: model.names[f.parentJoint]
-        for f in model.frames
-        if f.type == pin.FrameType.BODY and f.parentJoint != 0
-    }
-
-
-def check_urdf_text(model: pin.Model, text: UrdfText, source: str, locked: set[str]) -> None:
+def check_urdf_text(
+    model: pin.Model, text: UrdfText, source: str, locked: set[str], arm: ArmScale
+) -> list[Repair]:
     """The rules urdfdom does not enforce, on the URDF as written.
 
-    Every link that moves has numbers for its mass (>= 0) and inertia, and a rotational
-    inertia that is positive semi-definite and obeys the triangle inequality; every
-    moving or locked joint has a non-zero axis; every moving joint has a damping >= 0.
+    Every link that moves has numbers for its mass and inertia, and keeps the physical rules
+    of `judge_inertial` (a mass >= 0, a rotational inertia positive semi-definite that obeys
+    the triangle inequality); every moving or locked joint has a non-zero axis; every moving
+    joint has a damping >= 0.
+
+    Returns:
+        The links whose values break a rule at the rounding level of ``arm``, with the
+        change of their body (in ``model``) that repairs them.
 
     Raises:
-        NonPhysicalModelError: the first rule broken, with the link or joint.
+        NonPhysicalModelError: the first rule broken beyond it, with the link or joint.
     """
-    for link, joint in _moving_links(model).items():
+    repairs = []
+    for frame in model.frames:
+        if frame.type != pin.FrameType.BODY or frame.parentJoint == 0:
+            continue  # a link fixed to the world does not move
+        link, joint = str(frame.name), model.names[frame.parentJoint]
         facts = text.links.get(link)
         if facts is None or facts.mass is None:
             continue
         mass = _number(facts.mass)
-        if not (math.isfinite(mass) and mass >= 0.0):
+        if not math.isfinite(mass):
             raise NonPhysicalModelError(
-                source,
-                link=link,
-                joint=joint,
-                rule="mass must be a finite number >= 0",
-                value=repr(facts.mass),
+                source, link=link, joint=joint, rule=LINK_MASS_RULE, value=repr(facts.mass)
             )
         values = {}
         for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
@@ -602,10 +814,21 @@ def check_urdf_text(model: pin.Model, text: UrdfText, source: str, locked: set[s
                 [values["ixz"], values["iyz"], values["izz"]],
             ]
         )
-        problem = inertia_problem(inertia, definite=False)
-        if problem is not None:
-            raise NonPhysicalModelError(
-                source, link=link, joint=joint, rule=problem[0], value=problem[1]
+        verdict = judge_inertial(mass, inertia, definite=False, arm=arm, mass_text=repr(facts.mass))
+        _refuse_if_refused(verdict, source, link, joint)
+        if verdict.breaches:
+            # Pinocchio merged the link as written into its body: add what the repair changes.
+            xyz = [_number(x) for x in facts.origin.get("xyz", "0 0 0").split()]
+            rpy = [_number(x) for x in facts.origin.get("rpy", "0 0 0").split()]
+            rotation = pin.rpy.rpyToMatrix(*rpy)
+            written = pin.Inertia(mass, np.array(xyz), rotation @ inertia @ rotation.T)
+            kept = pin.Inertia(verdict.mass, np.array(xyz), rotation @ verdict.inertia @ rotation.T)
+            change = (
+                frame.placement.act(kept).toDynamicParameters()
+                - frame.placement.act(written).toDynamicParameters()
+            )
+            repairs.append(
+                Repair(link, joint, verdict.breaches, verdict.repaired, frame.parentJoint, change)
             )
     moving = set(model.names[1:])
     for name, facts_j in text.joints.items():
@@ -630,6 +853,14 @@ def check_urdf_text(model: pin.Model, text: UrdfText, source: str, locked: set[s
                 rule="<dynamics damping> must be finite and >= 0",
                 value=repr(facts_j.damping),
             )
+    return repairs
+
+
+def _refuse_if_refused(verdict: InertialVerdict, source: str, link: str, joint: str) -> None:
+    if verdict.refused is not None:
+        raise NonPhysicalModelError(
+            source, link=link, joint=joint, rule=verdict.refused.rule, value=verdict.refused.value
+        )
 
 
 def _body_link(model: pin.Model, j: int) -> str:
@@ -640,14 +871,19 @@ def _body_link(model: pin.Model, j: int) -> str:
     return model.names[j]
 
 
-def check_bodies(model: pin.Model, source: str) -> None:
+def check_bodies(model: pin.Model, source: str, arm: ArmScale) -> list[Repair]:
     """Each moving body (fixed links merged) is physical: its mass finite and > 0, its
-    rotational inertia about the centre of mass positive definite and obeying the
-    triangle inequality (the damping was checked on the URDF text).
+    rotational inertia about the centre of mass positive definite and keeping the rules of
+    `judge_inertial` (the damping was checked on the URDF text).
+
+    Returns:
+        The bodies whose inertia breaks a rule at the rounding level of ``arm``, with the
+        change that repairs them.
 
     Raises:
-        NonPhysicalModelError: the first rule broken, with the body's link and joint.
+        NonPhysicalModelError: the first rule broken beyond it, with the body's link and joint.
     """
+    repairs = []
     for j in range(1, model.njoints):
         body = model.inertias[j]
         link, joint = _body_link(model, j), model.names[j]
@@ -659,11 +895,13 @@ def check_bodies(model: pin.Model, source: str) -> None:
                 rule=MASS_RULE + " (the links it moves, fixed ones merged, need an <inertial>)",
                 value=float(body.mass),
             )
-        problem = inertia_problem(np.array(body.inertia), definite=True)
-        if problem is not None:
-            raise NonPhysicalModelError(
-                source, link=link, joint=joint, rule=problem[0], value=problem[1]
-            )
+        verdict = judge_inertial(float(body.mass), np.array(body.inertia), definite=True, arm=arm)
+        _refuse_if_refused(verdict, source, link, joint)
+        if verdict.breaches:
+            kept = pin.Inertia(body.mass, body.lever, verdict.inertia)
+            change = kept.toDynamicParameters() - body.toDynamicParameters()
+            repairs.append(Repair(link, joint, verdict.breaches, verdict.repaired, j, change))
+    return repairs
 
 
 def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:

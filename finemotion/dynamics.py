@@ -273,3 +273,9 @@ def compute_base_parameters(
         tolerance=tolerance,
         singular_values=scipy.linalg.svdvals(W),
     )
+
+
+def effective_inertia(M: FloatArray) -> FloatArray:
+    """``1 / diag(M^-1)``, shape (nv,): the inertia joint ``i`` accelerates when a torque
+    acts on it alone and the other joints are free (in kg m^2 for a revolute joint)."""
+    return 1.0 / np.diag(np.linalg.inv(M))

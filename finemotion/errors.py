@@ -26,6 +26,7 @@ __all__ = [
     "IKError",
     "ImmutableError",
     "IndefiniteModelError",
+    "InfeasibleSpecWarning",
     "InvalidArrayError",
     "JournalMismatchError",
     "MetricNotMeasuredError",
@@ -38,6 +39,7 @@ __all__ = [
     "ProjectionError",
     "RenderError",
     "RenderTimeoutError",
+    "RoundingLevelInertiaWarning",
     "SimulationDivergedError",
     "SingularConstraintError",
     "SurfaceSingularityError",
@@ -331,6 +333,22 @@ class UnstableGainWarning(FinemotionWarning):
         self.gain = gain
         self.rho = rho
         self.largest_stable = largest_stable
+
+
+class InfeasibleSpecWarning(FinemotionWarning):
+    """The arm an [`ArmSpec`][finemotion.ArmSpec] states cannot do the task as asked: its
+    encoders are too coarse for the band, or its limits too low for the motion.
+
+    Attributes:
+        figure: the spec's figure that makes the task infeasible (``'counts_per_revolution'``,
+            ``'torque_limits'``, ``'torque_rate_limit'``).
+        needed: the value of that figure that would make the task feasible.
+    """
+
+    def __init__(self, message: str, *, figure: str, needed: object) -> None:
+        super().__init__(message)
+        self.figure = figure
+        self.needed = needed
 
 
 class MissingMeshWarning(FinemotionWarning):
@@ -635,3 +653,37 @@ class UnmodelledFrictionWarning(FinemotionWarning):
     def __init__(self, message: str, *, friction: dict[str, float]) -> None:
         super().__init__(message)
         self.friction = dict(friction)
+
+
+class RoundingLevelInertiaWarning(FinemotionWarning):
+    """A URDF's inertial values break a physical rule (a mass >= 0, principal moments >= 0
+    obeying the triangle inequality) only at the rounding level of the arm's own values, at
+    most 1e-6 of its total mass or of its bodies' summed principal moments (vendors'
+    placeholder links: Rethink's Sawyer writes 1e-8 for all six inertia entries of
+    ``right_l1_2``). The arm loads with the nearest values that keep the rules; a larger
+    breach raises a [`NonPhysicalModelError`][finemotion.NonPhysicalModelError].
+
+    Attributes:
+        source: where the model came from (file or example name).
+        violations: ``(link, rule, size)`` of each rule broken; the size is by how much
+            [kg for a mass, kg m^2 for an inertia].
+        links: the links repaired, each once.
+        mass_tolerance: the largest breach of a mass allowed [kg].
+        inertia_tolerance: the largest breach of an inertia allowed [kg m^2].
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str,
+        violations: Iterable[tuple[str, str, float]],
+        mass_tolerance: float,
+        inertia_tolerance: float,
+    ) -> None:
+        super().__init__(message)
+        self.source = source
+        self.violations = tuple(violations)
+        self.links = tuple(dict.fromkeys(link for link, _, _ in self.violations))
+        self.mass_tolerance = mass_tolerance
+        self.inertia_tolerance = inertia_tolerance

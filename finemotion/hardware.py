@@ -52,6 +52,13 @@ under a torque below the level sticks instead of chattering about zero velocity.
 
 The result keeps the measured positions and velocities, the applied torques, and counts
 the control instants at which saturation or the rate limit changed the command.
+
+A ``Hardware`` is the simulation's side of the loop: what the arm does. What the controller
+does about it (its velocity estimate, its prediction across the delay, its command shaped to
+the limits) is the controller's own front end, built from the arm's
+[`ArmSpec`][finemotion.ArmSpec] and present on a real arm too
+([`FrontEnd`][finemotion.FrontEnd]); ``velocity = 'observer'`` here is the older form of that
+remedy, kept for the campaigns that measure it.
 """
 
 from __future__ import annotations
@@ -66,7 +73,7 @@ from finemotion import _validation as check
 from finemotion._frozen import immutable
 from finemotion._joints import joint_kind
 from finemotion._validation import FloatArray
-from finemotion.controllers.design import effective_inertia
+from finemotion.dynamics import effective_inertia
 from finemotion.errors import ConfigError
 from finemotion.robot import Robot
 
@@ -695,6 +702,35 @@ PRESETS: dict[str, tuple[float, dict[str, Any]]] = {
             "coulomb_friction": [0.27, 0.44, 0.32, 0.64, 0.42, 0.15, 0.28],
         },
     ),
+    # UR3e and UR10e: the UR5e's assumptions, with their published joint torques.
+    "ur3e": (
+        2e-3,
+        {
+            "counts_per_revolution": 2**20,
+            "velocity": "filtered",
+            "velocity_cutoff": 50.0,
+            "delay_periods": 1,
+            "torque_noise": [0.1, 0.1, 0.1, 0.05, 0.05, 0.05],
+            "torque_limits": [56.0, 56.0, 28.0, 12.0, 12.0, 12.0],
+            "torque_rate_limit": 1000.0,
+            "coulomb_friction": [0.4, 0.4, 0.2, 0.1, 0.1, 0.1],
+            "viscous_friction": [0.2, 0.2, 0.1, 0.05, 0.05, 0.05],
+        },
+    ),
+    "ur10e": (
+        2e-3,
+        {
+            "counts_per_revolution": 2**20,
+            "velocity": "filtered",
+            "velocity_cutoff": 50.0,
+            "delay_periods": 1,
+            "torque_noise": [0.6, 0.6, 0.3, 0.1, 0.1, 0.1],
+            "torque_limits": [330.0, 330.0, 150.0, 56.0, 56.0, 56.0],
+            "torque_rate_limit": 1000.0,
+            "coulomb_friction": [2.0, 2.0, 1.0, 0.4, 0.4, 0.4],
+            "viscous_friction": [1.0, 1.0, 0.5, 0.2, 0.2, 0.2],
+        },
+    ),
     # UR5e (e-Series) through direct_torque() at 500 Hz. Published: the rate and the torque
     # limits. Assumed: the torque-rate limit, the encoders, the delay, the velocity filter,
     # the torque noise, the friction left after UR's own compensation, no actuator lag.
@@ -716,6 +752,12 @@ PRESETS: dict[str, tuple[float, dict[str, Any]]] = {
 """Name -> (control period [s], [`Hardware`][finemotion.Hardware] fields) of real arms (docs: On
 real
 hardware, with every figure's source or the word "assumed")."""
+
+# Franka Research 3: the Panda's successor, with the same published torque and torque-rate
+# limits and FCI at 1 kHz; the rest as the Panda's (assumed).
+PRESETS["fr3"] = (PRESETS["panda"][0], dict(PRESETS["panda"][1]))
+for _name in ("ur3e", "ur5e", "ur10e"):  # the listed order: by vendor, then by size
+    PRESETS[_name] = PRESETS.pop(_name)
 
 
 def hardware_preset(name: str, **changes: Any) -> tuple[float, Hardware]:

@@ -121,7 +121,7 @@ class SimulationResult:
             otherwise).
         theta_hat: (T, p) the parameter estimate (p = 0 for computed torque).
         controller_state: (T, nz) the controller's whole state ``z`` (``theta_hat``
-            followed by any stabilizer state), enough to replay any step.
+            followed by any stabilizer state, then a front end's), enough to replay any step.
         phi, phi_dot: (T, m) the growth-surface constraint and its rate [m, m/s].
         clearance: (T, m) signed distance from the tool point to the real object [m].
         x, x_desired, cartesian_error: (T, 3) the tool point, its desired position and

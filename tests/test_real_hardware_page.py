@@ -35,6 +35,7 @@ LABELS = {
     "fine_motion_predicted_observer": "P+O",
     "fine_motion_predicted_observer_no_estimate": "P+O-d",
     "fine_motion_predicted_observer_robust": "P+O+R",
+    "fine_motion_default": "default",
 }
 ARMS = {"paper": "the paper's arm", "panda": "the Panda"}
 
@@ -163,7 +164,18 @@ def prose_lines(t) -> list[str]:
         return f"{rows.loc[rows['controller'] == controller, key].median():g}"
 
     sampled = "fine_motion_sampled"
+    default = "fine_motion_default"
+
+    def interval(rows, controller: str) -> str:
+        mine = rows[rows["controller"] == controller]
+        low, high = wilson(int(mine["success"].sum()), len(mine))
+        return f"[{low:.2f}, {high:.2f}]"
+
     return [
+        f"it holds the band in {of(paper, default)} conditions on the paper's arm and "
+        f"{of(panda, default)}",
+        f"Wilson intervals {interval(paper, default)} and {interval(panda, default)}",
+        f"median band error of {band(paper, default)} and {band(panda, default)}",
         f"rate-limited at a median {events(panda, sampled, 'rate_limit_events')} of its 1000 "
         f"control instants and saturated at {events(panda, sampled, 'saturation_events')}",
         f"P+O's at {events(panda, both, 'rate_limit_events')} and "
@@ -201,6 +213,8 @@ def test_the_readme_quotes_the_campaign():
     (a, n), (b, m) = rates["paper", both], rates["panda", both]
     readme = (REPO / "README.md").read_text()
     assert f"the band holds in {a} of {n} and {b} of {m}." in readme
+    (a, n), (b, m) = rates["paper", "fine_motion_default"], rates["panda", "fine_motion_default"]
+    assert f"holds the band in {a} of {n} and\n{b} of {m}." in readme
 
 
 def test_the_stored_report_is_the_stored_tables():

@@ -14,9 +14,11 @@ from finemotion import _validation as check
 from finemotion._extension import STEP
 from finemotion._validation import FloatArray
 from finemotion.controllers.controller import Command, Controller, config_dict, diagonal_gain
-from finemotion.controllers.design import check_held_loop, design_poles
+from finemotion.controllers.design import _period_of, check_held_loop, design_poles, loop_delay
 from finemotion.errors import ConfigError
+from finemotion.frontend import FrontEnd
 from finemotion.robot import Robot
+from finemotion.spec import ArmSpec
 from finemotion.trajectory.joint import JointTrajectory
 
 __all__ = ["ComputedTorqueConfig", "ComputedTorqueController", "gains_from_poles"]
@@ -70,6 +72,10 @@ class ComputedTorqueController(Controller):
         Kv: scalar or (nv,), > 0 [1/s].
         poles: two negative poles of the error dynamics instead of ``Kp``, ``Kv``.
         control_period: the sampling period the gains are for [s]; ``None``: continuous.
+        spec: the real arm's figures ([`ArmSpec`][finemotion.ArmSpec]): the gains are
+            designed for it, the control period is its own, and the law runs behind the
+            front end it needs ([`FrontEnd`][finemotion.FrontEnd]); ``None``: the ideal arm.
+        front_end: the front end's options (``None``: as the spec needs); needs ``spec``.
 
     With none of ``Kp``, ``Kv``, ``poles`` the poles are designed for the period:
     ``-0.24 / T`` and ``-0.25 / T`` (the paper's -240 and -250 at 1 kHz; 1 ms when
@@ -85,7 +91,10 @@ class ComputedTorqueController(Controller):
         Kp: ArrayLike | None = None,
         Kv: ArrayLike | None = None,
         poles: Sequence[float] | None = None,
+        spec: ArmSpec | None = None,
+        front_end: FrontEnd | None = None,
     ) -> None:
+        control_period = _period_of(spec, control_period)
         super().__init__(model, trajectory, control_period)
         self.designed: tuple[str, ...] = ()
         if poles is not None:
@@ -93,7 +102,9 @@ class ComputedTorqueController(Controller):
                 raise ConfigError("give either Kp and Kv, or poles, not both", name="poles")
             Kp, Kv = gains_from_poles(poles)
         elif Kp is None and Kv is None:
-            poles = design_poles(control_period)
+            poles = design_poles(
+                control_period, None if spec is None else loop_delay(spec, spec.control_period)
+            )
             Kp, Kv = gains_from_poles(poles)
             self.designed = ("poles",)
         if Kp is None or Kv is None:
@@ -109,6 +120,7 @@ class ComputedTorqueController(Controller):
         self._rates = {"poles": float(np.abs(roots).max())}
         if not self.designed:
             check_held_loop("Kv", Kv, self._rates["poles"], control_period)
+        self._attach_front_end(spec, front_end, None)
 
     def loop_rates(self) -> dict[str, float]:
         return dict(self._rates)
@@ -129,12 +141,13 @@ class ComputedTorqueController(Controller):
             poles=self._poles,
             control_period=self.control_period,
             designed=list(self.designed),
+            **self.front_end_description(),
         )
 
-    def init(self) -> FloatArray:
+    def law_init(self) -> FloatArray:
         return np.zeros(0)
 
-    def step(
+    def law(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
     ) -> tuple[Command, FloatArray]:
         c = self.config

@@ -19,10 +19,19 @@ from finemotion._extension import STEP
 from finemotion._validation import FloatArray, diagonal_gain
 from finemotion.constraint import Constraint
 from finemotion.errors import ConfigError
+from finemotion.frontend import FrontEnd, FrontEndLaw
 from finemotion.robot import Robot
+from finemotion.spec import ArmSpec
 from finemotion.trajectory.joint import JointSamples, JointTrajectory
 
-__all__ = ["Command", "Controller", "compiled_adaptation", "config_dict", "diagonal_gain"]
+__all__ = [
+    "Command",
+    "ControlLaw",
+    "Controller",
+    "compiled_adaptation",
+    "config_dict",
+    "diagonal_gain",
+]
 
 
 class Command(NamedTuple):
@@ -43,6 +52,10 @@ class Command(NamedTuple):
     S: FloatArray
     tracking_error: FloatArray
     condition_number: float
+
+
+ControlLaw = Callable[[float, FloatArray, FloatArray, FloatArray], tuple[Command, FloatArray]]
+"""``law(t, q, v, z) -> (command, z_dot)``: a controller's law on the state it is given."""
 
 
 def config_dict(name: str, config: Any, **extra: Any) -> dict[str, Any]:
@@ -101,7 +114,8 @@ class Controller(ABC):
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if "step" in cls.__dict__ and "compiled" not in cls.__dict__:
+        overrides = "step" in cls.__dict__ or "law" in cls.__dict__
+        if overrides and "compiled" not in cls.__dict__:
             cls.compiled = Controller.compiled  # type: ignore[method-assign]
 
     def compiled(self) -> Any:
@@ -138,6 +152,35 @@ class Controller(ABC):
         self._pin_model = model.model
         self._pin_data = self._pin_model.createData()
         self._nq_is_nv = model.nq == model.nv
+        self.spec: ArmSpec | None = None
+        self.front_end: FrontEndLaw | None = None
+        self._law_size = 0
+
+    def _attach_front_end(
+        self, spec: ArmSpec | None, front_end: FrontEnd | None, bandwidth: float | None
+    ) -> None:
+        """Wrap the law in the front end ``spec`` needs (``front_end``: its options), with
+        the designed observer ``bandwidth`` [Hz]; nothing without a spec."""
+        if spec is None:
+            if front_end is not None:
+                raise ConfigError(
+                    "front_end needs spec=, the ArmSpec it works for", name="front_end"
+                )
+            return
+        from finemotion.controllers.design import design_observer_bandwidth
+
+        options = FrontEnd() if front_end is None else front_end
+        if bandwidth is None:
+            bandwidth = design_observer_bandwidth(spec, self._robot)
+        self.spec = spec
+        self._law_size = self.law_init().size
+        self.front_end = options.resolve(spec, self._robot, bandwidth, self.kept_directions)
+
+    def kept_directions(self, q: FloatArray) -> FloatArray | None:
+        """The rows ``A`` whose ``A tau`` the front end keeps when it shapes the command to
+        the arm's limits (``None``: none, a plain clip); the fine-motion law keeps its
+        constraint's acceleration."""
+        return None
 
     @property
     def model(self) -> Robot:
@@ -198,20 +241,40 @@ class Controller(ABC):
         """
         return samples.q[i], samples.v[i], samples.a[i]
 
-    @abstractmethod
-    def init(self) -> FloatArray:
-        """The controller's state at the start of a run, ``z0``."""
+    def law_init(self) -> FloatArray:
+        """The law's state at the start of a run (every concrete controller has one)."""
+        raise NotImplementedError(f"{type(self).__name__} defines no law_init")
 
-    @abstractmethod
+    def law(
+        self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
+    ) -> tuple[Command, FloatArray]:
+        """One evaluation of the control law on the state it is given: the command and
+        ``dz/dt`` of the law's state (every concrete controller has one)."""
+        raise NotImplementedError(f"{type(self).__name__} defines no law")
+
+    def init(self) -> FloatArray:
+        """The controller's state at the start of a run, ``z0``: the law's, then its front
+        end's (with a spec)."""
+        if self.front_end is None:
+            return self.law_init()
+        return np.concatenate((self.law_init(), self.front_end.initial_state()))
+
     def step(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
     ) -> tuple[Command, FloatArray]:
-        """One evaluation of the control law: the command and ``dz/dt``.
+        """One control step: the command and ``dz/dt``. Without a spec, the law on what it
+        is given; with one, the law through its front end
+        (Theory: [the front end][the-front-end]: the state estimated and predicted
+        from what the arm reports, the command shaped to its limits).
 
         Args:
             t: time [s]; q: joint positions (nq,); v: joint velocities (nv,);
             z: the controller's state.
         """
+        front_end = self.front_end
+        if front_end is None:
+            return self.law(t, q, v, z)
+        return front_end.step(self.law, t, q, v, z, self._law_size, self.num_parameters)
 
     def theta_hat(self, z: FloatArray) -> FloatArray:
         """The parameter estimate the control law uses, from the state ``z``: (p,), or empty;
@@ -239,6 +302,13 @@ class Controller(ABC):
             ``V(t)``, or ``None`` for a law whose stability argument has none (the default).
         """
         return None
+
+    def front_end_description(self) -> dict[str, Any]:
+        """What a controller with a spec adds to its description: the spec's figures and what
+        its front end chose, and why (nothing without a spec)."""
+        if self.spec is None or self.front_end is None:
+            return {}
+        return {"spec": self.spec.describe(), "front_end": self.front_end.describe()}
 
     @abstractmethod
     def describe(self) -> dict[str, Any]:

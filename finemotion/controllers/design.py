@@ -57,9 +57,11 @@ import scipy.linalg
 
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
-from finemotion.dynamics import slotine_li_regressor
-from finemotion.errors import ConfigError, UnstableGainWarning
+from finemotion.dynamics import effective_inertia, slotine_li_regressor
+from finemotion.errors import ConfigError, InfeasibleSpecWarning, UnstableGainWarning
+from finemotion.frontend import observer_noise
 from finemotion.robot import Robot
+from finemotion.spec import ArmSpec
 from finemotion.stabilizers.sampled_sliding_mode import SampledSlidingModeStabilizer
 from finemotion.stabilizers.stabilizer import Stabilizer
 from finemotion.trajectory.joint import JointTrajectory
@@ -95,6 +97,28 @@ ADAPTATION_RATE = 2.0
 CONTINUOUS_PERIOD = 1e-3
 """The period the design uses under continuous control [s]."""
 
+DELAY_MARGIN = 0.5
+"""``mu tau_l``: the damping loop's rate times the loop's lag (a phase margin of about 60
+degrees for ``mu e^(-s tau_l) / s``)."""
+
+LAYER_MARGIN = 0.3
+"""``(b / eps) tau_l``: the stabilizer's boundary layer rate times the loop's lag."""
+
+OBSERVER_BANDWIDTH = 0.1
+"""``f_o T``: the front end's observer bandwidth (20 Hz at 1 kHz), before the noise rule."""
+
+NOISE_SHARE = 0.25
+"""The share of the per-period torque-rate budget ``r T`` the damping's noise may take
+(one standard deviation of its change, ``sqrt(2) Kd sigma_v``)."""
+
+DISTURBANCE_SHARE = 0.5
+"""The share of the per-period rate budget ``r T`` the stabilizer's disturbance estimate's
+noise may take, once filtered."""
+
+RATE_ERROR = 0.1
+"""``E`` [rad]: the tracking error the damping handles within the rate limit
+(``Kd alpha^2 E <= r``)."""
+
 _POLE_GAINS = (0.24, 0.25)
 _STABILIZER_RATE = 10.0
 _STABILIZER_SWITCHING = 50.0
@@ -120,6 +144,11 @@ class GainDesign:
         adaptation_rate: the designed rate of the fastest parameter combination [1/s].
         scales: ``s``, each parameter's size (``Gamma = gamma s^2``).
         gamma: the common factor of ``Gamma`` [1/J].
+        spec: the arm it was designed for (``None``: the ideal arm).
+        loop_delay: ``tau_l``, the loop's lag the design allows for [s] (``T / 2``, the
+            hold's, on the ideal arm).
+        observer_bandwidth: the front end's observer bandwidth ``f_o`` [Hz] (``None``
+            without a spec).
     """
 
     control_period: float | None
@@ -134,6 +163,9 @@ class GainDesign:
     adaptation_rate: float
     scales: FloatArray = field(repr=False)
     gamma: float
+    spec: ArmSpec | None = field(default=None, repr=False)
+    loop_delay: float = 0.0
+    observer_bandwidth: float | None = None
 
     @property
     def Lambda(self) -> float:
@@ -160,6 +192,9 @@ class GainDesign:
             "lambda_d": self.lambda_d,
             "poles": list(self.poles),
             "stabilizer": self.stabilizer.describe(),
+            "loop_delay": self.loop_delay,
+            "observer_bandwidth": self.observer_bandwidth,
+            "spec": None if self.spec is None else self.spec.describe(),
         }
 
     def __str__(self) -> str:
@@ -184,12 +219,6 @@ def design_period(control_period: float | None) -> float:
 def trajectory_postures(trajectory: JointTrajectory, n: int = _DESIGN_SAMPLES) -> FloatArray:
     """``n`` postures evenly spread in time along ``trajectory``, shape (n, nq)."""
     return trajectory.sample(np.linspace(0.0, trajectory.duration, n)).q
-
-
-def effective_inertia(M: FloatArray) -> FloatArray:
-    """``1 / diag(M^-1)``, shape (nv,): the inertia joint ``i`` accelerates when a torque
-    acts on it alone and the other joints are free (in kg m^2 for a revolute joint)."""
-    return 1.0 / np.diag(np.linalg.inv(M))
 
 
 def damping_loop_gain(model: Robot, Kd: FloatArray, period: float, postures: FloatArray) -> float:
@@ -235,10 +264,11 @@ def design_gains(
     model: Robot,
     trajectory: JointTrajectory | None = None,
     *,
-    control_period: float | None,
+    control_period: float | None = None,
     loop_gain: float = LOOP_GAIN,
     adaptation_rate: float = ADAPTATION_RATE,
     Kd: FloatArray | None = None,
+    spec: ArmSpec | None = None,
 ) -> GainDesign:
     """Gains for every controller and stabilizer of finemotion, from the controller's model.
 
@@ -255,6 +285,12 @@ def design_gains(
         adaptation_rate: the fastest parameter combination's convergence rate, >= 0 [1/s]
             (0: no adaptation).
         Kd: a damping to keep, shape (nv,): the adaptation is then designed around it.
+        spec: the real arm's figures ([`ArmSpec`][finemotion.ArmSpec]): the period is
+            its ``control_period``, and the loops keep their margins for its delay and
+            lag, its noise within its rate limit (Theory: [gains for a real
+            arm][gains-for-a-real-arm]). An
+            [`InfeasibleSpecWarning`][finemotion.InfeasibleSpecWarning] names a figure that
+            makes the task infeasible.
 
     Returns:
         A [`GainDesign`][finemotion.GainDesign]; its fields are the keyword arguments of the
@@ -271,6 +307,7 @@ def design_gains(
     """
     if not isinstance(model, Robot):
         raise ConfigError(f"model must be a finemotion.Robot, got {model!r}", name="model")
+    control_period = _period_of(spec, control_period)
     T = design_period(control_period)
     rho = check.positive(loop_gain, "loop_gain")
     if not rho < HELD_LOOP_BOUND:
@@ -286,12 +323,22 @@ def design_gains(
     else:
         samples = trajectory.sample(np.linspace(0.0, trajectory.duration, _DESIGN_SAMPLES))
         postures = samples.q
+    lag = loop_delay(spec, T)
     if Kd is None:
+        rho = min(rho, DELAY_MARGIN * T / lag)
         D = np.min([effective_inertia(model.mass_matrix(q)) for q in postures], axis=0)
         Kd = D * (rho / damping_loop_gain(model, D, T, postures))
+        bandwidth = None
+        if spec is not None:
+            bandwidth, Kd = _within_rate(spec, model, Kd)
+            Kd = _within_rate_of_tracking(spec, model, Kd, TRACKING_GAIN / T)
+            rho = damping_loop_gain(model, Kd, T, postures)
     else:
         Kd = check.vector(Kd, model.nv, "Kd")
         rho = damping_loop_gain(model, Kd, T, postures)
+        bandwidth = None if spec is None else design_observer_bandwidth(spec, model, Kd)
+    if spec is not None and trajectory is not None:
+        _check_feasible(spec, model, trajectory, samples)
     scales = parameter_scales(model, Kd)
     gamma = 0.0
     if rate > 0.0:
@@ -303,13 +350,215 @@ def design_gains(
         alpha=TRACKING_GAIN / T,
         Gamma=_frozen(gamma * scales**2),
         lambda_d=0.0,
-        poles=design_poles(control_period),
-        stabilizer=design_stabilizer(control_period),
+        poles=design_poles(control_period, lag),
+        stabilizer=design_stabilizer(
+            control_period,
+            loop_delay=lag,
+            disturbance_cutoff=None
+            if spec is None or bandwidth is None
+            else design_disturbance_cutoff(spec, model, trajectory, bandwidth, postures),
+        ),
         loop_gain=rho,
         adaptation_rate=rate,
         scales=_frozen(scales),
         gamma=gamma,
+        spec=spec,
+        loop_delay=lag,
+        observer_bandwidth=bandwidth,
     )
+
+
+def _period_of(spec: ArmSpec | None, control_period: float | None) -> float | None:
+    """The control period: the spec's, which a different ``control_period`` contradicts."""
+    if spec is None:
+        return control_period
+    if not isinstance(spec, ArmSpec):
+        raise ConfigError(f"spec must be a finemotion.ArmSpec, got {spec!r}", name="spec")
+    if control_period is not None and control_period != spec.control_period:
+        raise ConfigError(
+            f"control_period = {control_period!r} s contradicts the spec's "
+            f"{spec.control_period!r} s: give one of them",
+            name="control_period",
+            value=control_period,
+        )
+    return spec.control_period
+
+
+def loop_delay(spec: ArmSpec | None, period: float) -> float:
+    """``tau_l``, the loop's lag the design allows for [s]: the hold's ``T / 2``, plus the
+    spec's delay ``d T`` and actuator lag (the front end predicts across them, on a model
+    that is not the arm: the design keeps the margin as if it did not)."""
+    if spec is None:
+        return 0.5 * period
+    return period * (0.5 + spec.delay_periods) + spec.actuator_lag
+
+
+def _encoder_steps(spec: ArmSpec, model: Robot) -> FloatArray:
+    """One encoder count per joint [rad, or m on a prismatic joint] (0: exact)."""
+    from finemotion._joints import joint_kind
+
+    counts = spec.counts_per_revolution
+    steps = np.zeros(model.nv)
+    if counts is None:
+        return steps
+    pin_model = model.model
+    for j in range(1, pin_model.njoints):
+        joint = pin_model.joints[j]
+        per_unit = 1.0 if joint_kind(pin_model, j) == "prismatic" else 2.0 * math.pi
+        steps[joint.idx_v : joint.idx_v + joint.nv] = per_unit / counts
+    return steps
+
+
+def design_observer_bandwidth(spec: ArmSpec, model: Robot, Kd: FloatArray | None = None) -> float:
+    """The front end's observer bandwidth ``f_o`` [Hz]: ``OBSERVER_BANDWIDTH / T``, lowered
+    (down to a tenth of it) until the damping's noise, ``sqrt(2) Kd sigma_v`` with
+    ``sigma_v`` the observer's velocity noise on the encoders' quantization
+    (``Delta / sqrt(12)``), is within `NOISE_SHARE` of the rate budget ``r T``."""
+    return _within_rate(spec, model, Kd, lower_kd=False)[0]
+
+
+def _within_rate(
+    spec: ArmSpec, model: Robot, Kd: FloatArray | None, *, lower_kd: bool = True
+) -> tuple[float, FloatArray]:
+    """The observer bandwidth, and ``Kd`` lowered where its noise still exceeds the
+    budget at the lowest bandwidth (`design_observer_bandwidth`)."""
+    T = spec.control_period
+    bandwidth = OBSERVER_BANDWIDTH / T
+    rate = spec.joint_levels(model.nv, model.torque_limits)["torque_rate_limit"]
+    sigma_q = _encoder_steps(spec, model) / math.sqrt(12.0)
+    Kd = np.zeros(model.nv) if Kd is None else np.asarray(Kd, dtype=float)
+    if rate is None or not np.any(sigma_q > 0.0):
+        return bandwidth, Kd
+    budget = NOISE_SHARE * rate * T
+    lowest = 0.1 * bandwidth
+    while True:
+        noise = math.sqrt(2.0) * Kd * sigma_q * observer_noise(T, bandwidth)
+        if np.all(noise <= budget) or bandwidth <= lowest:
+            break
+        bandwidth = max(lowest, bandwidth / math.sqrt(2.0))
+    if lower_kd:
+        Kd = np.where(noise > budget, Kd * budget / np.maximum(noise, 1e-300), Kd)
+    return bandwidth, Kd
+
+
+def design_disturbance_cutoff(
+    spec: ArmSpec,
+    model: Robot,
+    trajectory: JointTrajectory | None,
+    bandwidth: float,
+    postures: FloatArray,
+) -> float | None:
+    """The sampled stabilizer's disturbance filter ``f_d`` [Hz] on a real arm.
+
+    The one-step estimate differentiates ``phi_dot``: the observer's velocity noise
+    ``sigma_v`` (the encoders' quantization through the observer of bandwidth ``f_o``)
+    becomes ``sigma_d = sqrt(2) |J_phi sigma_v| / T``. A first-order filter of gain ``g``
+    moves by about ``g sigma_d`` per period, a torque change of ``|J_phi,i| m_phi g sigma_d``
+    on joint ``i`` (``m_phi = 1 / (J_phi M^-1 J_phi^T)``); ``g`` is the largest that keeps it
+    within `DISTURBANCE_SHARE` of ``r_i T`` at every posture, and ``f_d = -ln(1 - g) /
+    (2 pi T)``, at most ``f_o``. Without encoders, a rate limit or a constraint: ``None``,
+    the one-step estimate (nothing quantized to differentiate).
+    """
+    T = spec.control_period
+    rate = spec.joint_levels(model.nv, model.torque_limits)["torque_rate_limit"]
+    task = None if trajectory is None else getattr(trajectory, "task", None)
+    sigma_q = _encoder_steps(spec, model) / math.sqrt(12.0)
+    if rate is None or task is None or not np.any(sigma_q > 0.0):
+        return None
+    sigma_v = sigma_q * observer_noise(T, bandwidth)
+    budget = DISTURBANCE_SHARE * rate * T
+    gain = 1.0
+    for q in postures:
+        J = np.atleast_2d(task.jacobian(q))
+        mobility = J @ np.linalg.solve(model.mass_matrix(q), J.T)
+        for row, inverse_mass in zip(J, np.diag(mobility), strict=True):
+            sigma_d = math.sqrt(2.0) * float(np.linalg.norm(row * sigma_v)) / T
+            torque = np.abs(row) * sigma_d / float(inverse_mass)
+            worst = float(np.max(torque / budget))
+            if worst > 0.0:
+                gain = min(gain, 1.0 / worst)
+    if gain >= 1.0:
+        return bandwidth
+    return min(bandwidth, -math.log(1.0 - gain) / (2.0 * math.pi * T))
+
+
+def _within_rate_of_tracking(
+    spec: ArmSpec, model: Robot, Kd: FloatArray, alpha: float
+) -> FloatArray:
+    """``Kd`` lowered where the tracking loop would outrun the rate limit: a tracking error
+    ``E`` (`RATE_ERROR`) at the loop's rate ``alpha`` asks the damping for a torque rate of
+    about ``Kd alpha^2 E``, which must stay within ``r``."""
+    rate = spec.joint_levels(model.nv, model.torque_limits)["torque_rate_limit"]
+    if rate is None:
+        return Kd
+    return np.minimum(Kd, rate / (alpha * alpha * RATE_ERROR))
+
+
+def _check_feasible(spec: ArmSpec, model: Robot, trajectory: JointTrajectory, samples: Any) -> None:
+    """Warn ([`InfeasibleSpecWarning`][finemotion.InfeasibleSpecWarning]) when the encoders
+    are too coarse for the clearance (the tool moves more than a tenth of it per count),
+    or the motion's torque (the model's inverse dynamics along the plan) exceeds the
+    limits or its rate the rate limit."""
+    import pinocchio as pin
+
+    levels = spec.joint_levels(model.nv, model.torque_limits)
+    task = getattr(trajectory, "task", None)
+    steps = _encoder_steps(spec, model)
+    if task is not None and np.any(steps > 0.0):
+        worst = 0.0
+        for q in samples.q:
+            J = model.tool_jacobian(q)
+            worst = max(worst, float(np.linalg.norm(J, axis=0) @ steps))
+        clearance = float(task.delta)
+        if worst > 0.1 * clearance:
+            counts = int(spec.counts_per_revolution or 0)
+            needed = int(2 ** math.ceil(math.log2(counts * worst / (0.1 * clearance))))
+            warnings.warn(
+                InfeasibleSpecWarning(
+                    f"counts_per_revolution = {counts} moves the tool up to {worst:.3g} m per "
+                    f"count, more than a tenth of the {clearance:g} m clearance: the band "
+                    f"cannot be held; {needed} counts per revolution would",
+                    figure="counts_per_revolution",
+                    needed=needed,
+                ),
+                stacklevel=3,
+            )
+    pin_model = model.model
+    data = pin_model.createData()
+    torques = np.array(
+        [
+            pin.rnea(pin_model, data, q, v, a)
+            for q, v, a in zip(samples.q, samples.v, samples.a, strict=True)
+        ]
+    )
+    limits = levels["torque_limits"]
+    peak = np.abs(torques).max(axis=0)
+    if limits is not None and np.any(peak > limits):
+        warnings.warn(
+            InfeasibleSpecWarning(
+                f"torque_limits = {np.round(limits, 6).tolist()} N m are below the motion's "
+                f"own torques, {np.round(peak, 3).tolist()} N m (the model along the plan): "
+                "limits of at least these, or a slower or lighter task, would make it feasible",
+                figure="torque_limits",
+                needed=np.round(peak, 3).tolist(),
+            ),
+            stacklevel=3,
+        )
+    rate = levels["torque_rate_limit"]
+    dt = float(np.diff(samples.t).min()) if samples.t.size > 1 else 0.0
+    if rate is not None and dt > 0.0:
+        rates = np.abs(np.diff(torques, axis=0)).max(axis=0) / dt
+        if np.any(rates > rate):
+            warnings.warn(
+                InfeasibleSpecWarning(
+                    f"torque_rate_limit = {np.round(rate, 6).tolist()} N m/s is below the "
+                    f"motion's own torque rate, {np.round(rates, 3).tolist()} N m/s: a rate "
+                    "limit of at least this, or a smoother task, would make it feasible",
+                    figure="torque_rate_limit",
+                    needed=np.round(rates, 3).tolist(),
+                ),
+                stacklevel=3,
+            )
 
 
 def fill_in(
@@ -317,6 +566,7 @@ def fill_in(
     trajectory: JointTrajectory,
     control_period: float | None,
     given: dict[str, Any],
+    spec: ArmSpec | None = None,
 ) -> tuple[dict[str, Any], GainDesign | None, tuple[str, ...]]:
     """A controller's gains: the ones ``given``, the others (``None``) designed.
 
@@ -337,6 +587,7 @@ def fill_in(
         trajectory,
         control_period=control_period,
         Kd=None if Kd is None else _kd_vector(Kd, model.nv),
+        spec=spec,
     )
     gains = {k: getattr(design, k) if v is None else v for k, v in given.items()}
     return gains, design, designed
@@ -346,27 +597,41 @@ def _kd_vector(Kd: Any, nv: int) -> FloatArray:
     return check.diagonal_gain(Kd, nv, "Kd")
 
 
-def design_poles(control_period: float | None) -> tuple[float, float]:
-    """Computed torque's poles for the period: ``-0.24 / T`` and ``-0.25 / T`` [1/s]."""
+def design_poles(control_period: float | None, lag: float | None = None) -> tuple[float, float]:
+    """Computed torque's poles for the period: ``-0.24 / T`` and ``-0.25 / T`` [1/s], both
+    scaled down so that the faster one keeps ``|p| tau_l <= DELAY_MARGIN`` for a loop lag
+    ``lag`` [s] (``None``: the hold's, ``T / 2``)."""
     T = design_period(control_period)
-    return (-_POLE_GAINS[0] / T, -_POLE_GAINS[1] / T)
+    fastest = max(_POLE_GAINS) / T
+    scale = 1.0 if lag is None else min(1.0, DELAY_MARGIN / (fastest * lag))
+    return (-scale * _POLE_GAINS[0] / T, -scale * _POLE_GAINS[1] / T)
 
 
 def design_stabilizer(
-    control_period: float | None, *, compensation: float = 1.0, delay_periods: int = 0
+    control_period: float | None,
+    *,
+    compensation: float = 1.0,
+    delay_periods: int = 0,
+    loop_delay: float | None = None,
+    disturbance_cutoff: float | None = None,
 ) -> SampledSlidingModeStabilizer:
     """The sampled sliding-mode stabilizer at the period (`CONTINUOUS_PERIOD` when
-    continuous), ``a = nu = min(10, 0.1 / T)`` [1/s], ``b = 50`` m/s^2; ``compensation``
-    and ``delay_periods`` are the stabilizer's options."""
+    continuous), ``a = nu = min(10, 0.1 / T)`` [1/s], ``b = 50`` m/s^2, its layer's loop
+    gain 0.5, lowered to ``LAYER_MARGIN T / tau_l`` for a loop lag ``loop_delay`` [s];
+    ``compensation``, ``delay_periods`` and ``disturbance_cutoff`` are the stabilizer's
+    options."""
     T = design_period(control_period)
     slope = min(_STABILIZER_RATE, 0.1 / T)
+    gain = 0.5 if loop_delay is None else min(0.5, LAYER_MARGIN * T / loop_delay)
     return SampledSlidingModeStabilizer(
         slope,
         _STABILIZER_SWITCHING,
         slope,
         period=T,
+        loop_gain=gain,
         compensation=compensation,
         delay_periods=delay_periods,
+        disturbance_cutoff=disturbance_cutoff,
     )
 
 

@@ -24,13 +24,16 @@ from finemotion.controllers.controller import (
 )
 from finemotion.controllers.design import (
     GainDesign,
+    _period_of,
     check_held_loop,
     design_period,
     fill_in,
 )
 from finemotion.dynamics import constrained_multiplier, slotine_li_rigid_body_regressor
 from finemotion.errors import ConfigError
+from finemotion.frontend import FrontEnd
 from finemotion.robot import Robot
+from finemotion.spec import ArmSpec
 from finemotion.stabilizers.stabilizer import Stabilizer
 from finemotion.trajectory.joint import JointSamples, JointTrajectory
 
@@ -129,6 +132,10 @@ class FineMotionController(Controller):
         leakage: ``sigma``: adds ``-sigma (theta_hat - theta_0)`` (``'sigma'``, [1/s]) or
             ``-sigma |S| (theta_hat - theta_0)`` (``'e'``, [s/rad]) to the adaptation (0: off).
         leakage_kind: ``'sigma'`` or ``'e'``-modification.
+        spec: the real arm's figures ([`ArmSpec`][finemotion.ArmSpec]): the gains are
+            designed for it, the control period is its own, and the law runs behind the
+            front end it needs ([`FrontEnd`][finemotion.FrontEnd]); ``None``: the ideal arm.
+        front_end: the front end's options (``None``: as the spec needs); needs ``spec``.
 
     A gain left out (``None``) is designed by [`design_gains`][finemotion.design_gains] from the
     model, the trajectory and ``control_period``; `design` holds the design and
@@ -169,7 +176,10 @@ class FineMotionController(Controller):
         dead_zone: float = 0.0,
         leakage: float = 0.0,
         leakage_kind: str = "sigma",
+        spec: ArmSpec | None = None,
+        front_end: FrontEnd | None = None,
     ) -> None:
+        control_period = _period_of(spec, control_period)
         super().__init__(model, trajectory, control_period)
         robust = Robustness(dead_zone, leakage, leakage_kind)
         self._robust = robust if robust.active else None
@@ -194,7 +204,7 @@ class FineMotionController(Controller):
         }
         self.design: GainDesign | None
         self.designed: tuple[str, ...]
-        gains, self.design, self.designed = fill_in(model, trajectory, control_period, given)
+        gains, self.design, self.designed = fill_in(model, trajectory, control_period, given, spec)
         Kd, Gamma, alpha, lambda_d, stabilizer = gains.values()
         if not isinstance(stabilizer, Stabilizer):
             raise ConfigError(
@@ -256,6 +266,9 @@ class FineMotionController(Controller):
             if physically_consistent
             else None
         )
+        self._attach_front_end(
+            spec, front_end, None if self.design is None else self.design.observer_bandwidth
+        )
 
     def _desired_row(self, s: JointSamples, i: int) -> tuple[FloatArray, ...]:
         """``(q_d, q1d, v1d, v1r_offset, a1r_offset)`` at sample ``i``.
@@ -312,6 +325,11 @@ class FineMotionController(Controller):
         out.frame = self._robot.tool_kinematics().frame_id
         return out
 
+    def kept_directions(self, q: FloatArray) -> FloatArray:
+        """``J_phi(q) M_hat(q)^-1``: the shaping keeps the constraint's acceleration."""
+        J = self._constraint.jacobian(q)
+        return np.linalg.solve(self._robot.mass_matrix(q), J.T).T
+
     def describe(self) -> dict[str, Any]:
         return config_dict(
             "fine_motion",
@@ -324,6 +342,7 @@ class FineMotionController(Controller):
             dead_zone=robust_value(self._robust, "dead_zone"),
             leakage=robust_value(self._robust, "leakage"),
             leakage_kind=self._robust.leakage_kind if self._robust else "sigma",
+            **self.front_end_description(),
         )
 
     def loop_rates(self) -> dict[str, float]:
@@ -344,7 +363,7 @@ class FineMotionController(Controller):
 
     # ------------------------------------------------------------------ control
 
-    def init(self) -> FloatArray:
+    def law_init(self) -> FloatArray:
         return np.concatenate([self._theta0, self._stabilizer.initial_state(self._m)])
 
     def theta_hat(self, z: FloatArray) -> FloatArray:
@@ -352,7 +371,7 @@ class FineMotionController(Controller):
             return z[..., : self._p]
         return self._consistent.project(z[..., : self._p])
 
-    def step(
+    def law(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
     ) -> tuple[Command, FloatArray]:
         c = self.config

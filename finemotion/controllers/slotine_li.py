@@ -22,12 +22,15 @@ from finemotion.controllers.controller import (
 )
 from finemotion.controllers.design import (
     GainDesign,
+    _period_of,
     check_held_loop,
     design_period,
     fill_in,
 )
 from finemotion.dynamics import slotine_li_regressor
+from finemotion.frontend import FrontEnd
 from finemotion.robot import Robot
+from finemotion.spec import ArmSpec
 from finemotion.trajectory.joint import JointTrajectory
 
 __all__ = ["SlotineLiConfig", "SlotineLiController"]
@@ -74,6 +77,10 @@ class SlotineLiController(Controller):
             [`FineMotionController`][finemotion.FineMotionController] (0: off).
         leakage: its ``sigma``- or ``e``-modification gain (0: off).
         leakage_kind: ``'sigma'`` or ``'e'``.
+        spec: the real arm's figures ([`ArmSpec`][finemotion.ArmSpec]): the gains are
+            designed for it, the control period is its own, and the law runs behind the
+            front end it needs ([`FrontEnd`][finemotion.FrontEnd]); ``None``: the ideal arm.
+        front_end: the front end's options (``None``: as the spec needs); needs ``spec``.
 
     Gains left out are designed by [`design_gains`][finemotion.design_gains] (`design`,
     `designed`); explicit ``Kd`` or ``Lambda`` that make the held loop unstable at
@@ -94,7 +101,10 @@ class SlotineLiController(Controller):
         dead_zone: float = 0.0,
         leakage: float = 0.0,
         leakage_kind: str = "sigma",
+        spec: ArmSpec | None = None,
+        front_end: FrontEnd | None = None,
     ) -> None:
+        control_period = _period_of(spec, control_period)
         super().__init__(model, trajectory, control_period)
         robust = Robustness(dead_zone, leakage, leakage_kind)
         self._robust = robust if robust.active else None
@@ -102,7 +112,7 @@ class SlotineLiController(Controller):
         given = {"Kd": Kd, "Gamma": Gamma, "Lambda": Lambda}
         self.design: GainDesign | None
         self.designed: tuple[str, ...]
-        gains, self.design, self.designed = fill_in(model, trajectory, control_period, given)
+        gains, self.design, self.designed = fill_in(model, trajectory, control_period, given, spec)
         Kd, Gamma, Lambda = gains.values()
         self.config = SlotineLiConfig(
             Kd=diagonal_gain(Kd, nv, "Kd"),
@@ -123,6 +133,9 @@ class SlotineLiController(Controller):
             ConsistentProjection((p - nv) // 10, nv, check.positive(period, "consistency_period"))
             if physically_consistent
             else None
+        )
+        self._attach_front_end(
+            spec, front_end, None if self.design is None else self.design.observer_bandwidth
         )
 
     def loop_rates(self) -> dict[str, float]:
@@ -153,15 +166,17 @@ class SlotineLiController(Controller):
             dead_zone=robust_value(self._robust, "dead_zone"),
             leakage=robust_value(self._robust, "leakage"),
             leakage_kind=self._robust.leakage_kind if self._robust else "sigma",
+            **self.front_end_description(),
         )
 
-    def init(self) -> FloatArray:
+    def law_init(self) -> FloatArray:
         return self._theta0.copy()
 
     def theta_hat(self, z: FloatArray) -> FloatArray:
-        return z if self._consistent is None else self._consistent.project(z)
+        theta = z[..., : self._p]  # a front end's state follows
+        return theta if self._consistent is None else self._consistent.project(theta)
 
-    def step(
+    def law(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray
     ) -> tuple[Command, FloatArray]:
         c = self.config

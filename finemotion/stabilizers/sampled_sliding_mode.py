@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any, ClassVar
@@ -53,6 +54,12 @@ class SampledSlidingModeStabilizer(Stabilizer):
        and the disturbance estimate pairs the measured change with the command that
        caused it, ``d_hat = (phi_dot_m[k] - phi_dot_m[k-1]) / T - u[k-1-d]``.
 
+    4. **A filtered estimate** (``disturbance_cutoff = f_d``, beyond the paper). The
+       one-step estimate differentiates ``phi_dot``: the encoders' quantization becomes a
+       noise of ``sqrt(2) sigma / T`` on ``d_hat``, which on a real arm's rate limit is too
+       much. With a cutoff the law uses ``d_f[k] = d_f[k-1] + g (d_hat[k] - d_f[k-1])``,
+       ``g = 1 - exp(-2 pi f_d T)``, kept in the state.
+
     The law, on the predicted ``phi`` and ``phi_dot`` (the measured ones when ``d = 0``)::
 
         S = phi_dot + nu phi
@@ -71,6 +78,8 @@ class SampledSlidingModeStabilizer(Stabilizer):
         loop_gain: ``b T / eps``, in (0, 1].
         compensation: weight of the disturbance estimate, in [0, 1] (0: layer only).
         delay_periods: the measurement's delay the law predicts across, in whole periods.
+        disturbance_cutoff: the disturbance estimate's low-pass cutoff ``f_d`` [Hz]
+            (``None``: the one-step estimate; a filtered one has no compiled form yet).
     """
 
     kind = "sampled_sliding_mode"
@@ -94,10 +103,12 @@ class SampledSlidingModeStabilizer(Stabilizer):
     loop_gain: float = 0.5
     compensation: float = 1.0
     delay_periods: int = 0
+    disturbance_cutoff: float | None = None
     state_size: int = field(init=False, repr=False, compare=False)
     boundary_layer: float = field(init=False, repr=False, compare=False)
     _inverse_layer: float = field(init=False, repr=False, compare=False)
     _inverse_period: float = field(init=False, repr=False, compare=False)
+    _filter_gain: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         a = check.positive(self.a, "a", allow_zero=True)
@@ -125,6 +136,9 @@ class SampledSlidingModeStabilizer(Stabilizer):
                 name="delay_periods",
                 value=delay,
             )
+        cutoff = self.disturbance_cutoff
+        if cutoff is not None:
+            cutoff = check.positive(cutoff, "disturbance_cutoff")
         layer = b * period / loop_gain
         derived = {
             "a": a,
@@ -133,7 +147,11 @@ class SampledSlidingModeStabilizer(Stabilizer):
             "period": period,
             "loop_gain": loop_gain,
             "compensation": compensation,
-            "state_size": 2 + delay,
+            "state_size": 2 + delay + (cutoff is not None),
+            "disturbance_cutoff": cutoff,
+            "_filter_gain": 0.0
+            if cutoff is None
+            else 1.0 - math.exp(-2.0 * math.pi * cutoff * period),
             "boundary_layer": layer,
             "_inverse_layer": 1.0 / layer,
             "_inverse_period": 1.0 / period,
@@ -157,13 +175,17 @@ class SampledSlidingModeStabilizer(Stabilizer):
         self, phi: FloatArray, phi_dot: FloatArray, state: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         m, delay = phi.size, self.delay_periods
-        if m == 1 and not delay:
+        filtered = self.disturbance_cutoff is not None
+        if m == 1 and not delay and not filtered:
             return self._evaluate_one(float(phi[0]), float(phi_dot[0]), state)
         previous_rate = state[:m]
         # u[k-1-delay]: the command that drove the change between the last two measurements.
         cause = state[(1 + delay) * m : (2 + delay) * m]
         d_hat = (phi_dot - previous_rate) * self._inverse_period - cause
         d_hat = np.minimum(np.maximum(d_hat, -self.b), self.b)
+        if filtered:
+            last = state[(2 + delay) * m : (3 + delay) * m]
+            d_hat = last + self._filter_gain * (d_hat - last)
         measured_rate = phi_dot
         if delay:
             phi, phi_dot = self.predict(phi, phi_dot, state[m:], self.compensation * d_hat)
@@ -173,10 +195,12 @@ class SampledSlidingModeStabilizer(Stabilizer):
             - self.b * np.minimum(np.maximum(s, -1.0), 1.0)
             - self.compensation * d_hat
         )
+        parts = [measured_rate, u]
         if delay:
-            new = np.concatenate((measured_rate, u, state[m : (1 + delay) * m]))
-        else:
-            new = np.concatenate((measured_rate, u))
+            parts.append(state[m : (1 + delay) * m])
+        if filtered:
+            parts.append(d_hat)
+        new = np.concatenate(parts)
         rate = (new - state) * self._inverse_period
         return u, rate
 
@@ -228,11 +252,12 @@ class SampledSlidingModeStabilizer(Stabilizer):
             "loop_gain": self.loop_gain,
             "compensation": self.compensation,
             "delay_periods": self.delay_periods,
+            "disturbance_cutoff": self.disturbance_cutoff,
             "boundary_layer": self.boundary_layer,
         }
 
     def compiled(self) -> Any:
-        if STEP is None:
+        if STEP is None or self.disturbance_cutoff is not None:
             return None
         return STEP.SampledSlidingModeStabilizer(
             self.a,

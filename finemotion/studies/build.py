@@ -15,7 +15,7 @@ import json
 import threading
 from collections import ChainMap
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -36,6 +36,7 @@ from finemotion.hardware import Hardware
 from finemotion.kinematics import solve_newton
 from finemotion.plants import Plant, Push, true_plant
 from finemotion.robot import Robot
+from finemotion.spec import SPEC_FIELDS, ArmSpec
 from finemotion.stabilizers import KINDS, Stabilizer
 from finemotion.studies.arms import build_robot, moving_bodies
 from finemotion.studies.devices import given_keys, section_hardware
@@ -54,6 +55,7 @@ __all__ = [
     "build_plant",
     "build_robot",
     "build_setup",
+    "build_spec",
     "build_stabilizer",
     "build_surface",
     "check_against_robot",
@@ -329,42 +331,84 @@ def _adaptation_options(gains: dict[str, Any]) -> dict[str, Any]:
     return {key: gains[key] for key in _ADAPTATION_KEYS}
 
 
+_SPEC_OVERRIDES = tuple(name for name in SPEC_FIELDS if not name.endswith("_friction"))
+"""The ``[spec]`` keys beside ``arm``: the spec's figures (a scenario states no friction)."""
+
+
+def build_spec(scenario: Scenario) -> ArmSpec | None:
+    """The scenario's ``[spec]``: ``arm = "hardware"`` states the arm its ``[hardware]``
+    simulates ([`ArmSpec.from_hardware`][finemotion.ArmSpec.from_hardware]), ``arm`` a
+    preset's name its figures; the keys beside it replace those figures, and with no
+    ``arm`` they are the spec (at the scenario's control period). ``None``: no ``[spec]``.
+
+    Raises:
+        ConfigError: a figure [`ArmSpec`][finemotion.ArmSpec] refuses.
+    """
+    values = scenario.values["spec"]
+    changes = {k: values[k] for k in _SPEC_OVERRIDES if values[k] is not None}
+    arm = values["arm"]
+    period = scenario.values[""]["control_period"]
+    if arm is None and not changes:
+        return None
+    if arm == "hardware":
+        hardware = build_hardware(scenario) or Hardware()
+        return replace(ArmSpec.from_hardware(hardware, period), **changes)
+    if arm is not None:
+        return ArmSpec.preset(arm, **changes)
+    return ArmSpec(control_period=period, **changes)
+
+
+def _designed(scenario: Scenario) -> bool:
+    """Whether the controller takes the spec and nothing else (``[spec] designed``)."""
+    return bool(scenario.values["spec"]["designed"])
+
+
 def _fine_motion(scenario: Scenario, setup: Setup) -> Controller:
     g = scenario.values["gains"]
+    spec = build_spec(scenario)
+    if _designed(scenario):
+        return FineMotionController(setup.model, setup.task, setup.trajectory, spec=spec)
     return FineMotionController(
         setup.model,
         setup.task,
         setup.trajectory,
-        control_period=scenario.values[""]["control_period"],
+        control_period=None if spec is not None else scenario.values[""]["control_period"],
         Kd=g["Kd"],
         Gamma=g["Gamma"],
         alpha=g["alpha"],
         lambda_d=g["lambda_d"],
         stabilizer=build_stabilizer(scenario),
         multiplier=g["multiplier"],
+        spec=spec,
         **_adaptation_options(g),
     )
 
 
 def _slotine_li(scenario: Scenario, setup: Setup) -> Controller:
     g = scenario.values["gains"]
+    spec = build_spec(scenario)
+    if _designed(scenario):
+        return SlotineLiController(setup.model, setup.trajectory, spec=spec)
     return SlotineLiController(
         setup.model,
         setup.trajectory,
-        control_period=scenario.values[""]["control_period"],
+        control_period=None if spec is not None else scenario.values[""]["control_period"],
         Kd=g["Kd"],
         Gamma=g["Gamma"],
         Lambda=g["Lambda"],
+        spec=spec,
         **_adaptation_options(g),
     )
 
 
 def _computed_torque(scenario: Scenario, setup: Setup) -> Controller:
+    spec = build_spec(scenario)
     return ComputedTorqueController(
         setup.model,
         setup.trajectory,
-        control_period=scenario.values[""]["control_period"],
-        poles=scenario.values["gains"]["poles"],
+        control_period=None if spec is not None else scenario.values[""]["control_period"],
+        poles=None if _designed(scenario) else scenario.values["gains"]["poles"],
+        spec=spec,
     )
 
 

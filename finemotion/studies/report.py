@@ -267,12 +267,29 @@ def gains_lines(result: StudyResult) -> list[str]:
         "| controller | gains | designed |",
         "|---|---|---|",
     ]
+    front_ends = []
     for name, r in first.items():
         described = r.config.get("controller", {})
         lines.append(
             f"| {name} | {_gains_cell(described)} | "
             f"{', '.join(described.get('designed', [])) or 'none'} |"
         )
+        chosen = described.get("front_end")
+        if isinstance(chosen, Mapping):
+            front_ends.append((name, chosen))
+    if front_ends:
+        lines += [
+            "",
+            "A controller with an arm's spec runs behind a front end; what it chose, and why:",
+            "",
+            "| controller | remedy | chosen | why |",
+            "|---|---|---|---|",
+        ]
+        for name, chosen in front_ends:
+            for remedy, entry in chosen.items():
+                value = entry.get("value")
+                shown = f"{value:.3g}" if isinstance(value, float) else str(value)
+                lines.append(f"| {name} | {remedy} | {shown} | {entry.get('why')} |")
     return [*lines, ""]
 
 

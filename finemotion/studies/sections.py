@@ -226,6 +226,19 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "torque_limit_scale": ("scale", False, 1.0),
         "torque_rate_scale": ("scale", False, 1.0),
     },
+    # What the real arm is, as its controller knows it (finemotion.ArmSpec): a preset, or
+    # the arm the [hardware] section simulates; the keys beside it replace the figures.
+    "spec": {
+        "arm": ("spec_arm", False, None),
+        "designed": ("bool", False, False),
+        "torque_limits": ("torque_limits", False, None),
+        "torque_rate_limit": ("gain", False, None),
+        "delay_periods": ("periods", False, None),
+        "counts_per_revolution": ("count", False, None),
+        "velocity": ("reported_velocity", False, None),
+        "velocity_cutoff": ("positive", False, None),
+        "actuator_lag": ("non_negative", False, None),
+    },
     "start": {
         "offset": ("vector_any", False, None),
         "along": ("signed_length", False, 0.0),

@@ -15,6 +15,7 @@ from typing import Any
 from finemotion._validation import short
 from finemotion.errors import ConfigError
 from finemotion.hardware import PRESETS, VELOCITY_ESTIMATES
+from finemotion.spec import REPORTED_VELOCITIES
 from finemotion.studies.sections import (
     CONTROLLER_KINDS,
     PATH_KEYS,
@@ -242,6 +243,8 @@ CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     ),
     "integer": (lambda v: integer(v) and 0 <= v < 2**32, "a whole number >= 0"),
     "hardware_preset": _one_of(PRESETS),
+    "spec_arm": _one_of(("hardware", *PRESETS)),
+    "reported_velocity": _one_of(REPORTED_VELOCITIES),
     "vector_any": (
         lambda v: (
             isinstance(v, list)

@@ -37,10 +37,14 @@ from finemotion.trajectory._reach import point_in_front
 
 __all__ = [
     "ADAPTATION_VARIANTS",
+    "HARDWARE_PRESETS",
     "ZOO_ARMS",
     "ZOO_TASK",
     "ZooArm",
     "adaptation_table",
+    "hardware_zoo_scenario",
+    "hardware_zoo_table",
+    "run_hardware_zoo",
     "run_zoo",
     "zoo_scenario",
     "zoo_table",
@@ -337,4 +341,131 @@ def zoo_table(rows: Sequence[Mapping[str, Any]]) -> str:
                 "-" if contact is None else ("yes" if contact else "no"),
             ]
         lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------- on hardware's terms
+
+HARDWARE_PRESETS: dict[str, str] = {"panda": "panda", "ur3": "ur3e", "ur5": "ur5e", "ur10": "ur10e"}
+"""The zoo arms a vendor preset states ([`ArmSpec.preset`][finemotion.ArmSpec.preset]); the
+UR arms of example-robot-data have the e-Series' kinematics."""
+
+SIZED_TORQUE = {"peak_factor": 3.0, "floor": 2.0, "rise_time": 12e-3, "coulomb_share": 5e-3}
+"""How an arm without a preset is sized to the task: torque limits ``peak_factor`` times
+the model's peak torque along the plan, at least ``floor`` [N m]; a rate limit that takes
+each joint from 0 to its limit in ``rise_time`` [s] (the Panda's wrist: 12 N m at
+1000 N m/s); unmodelled Coulomb friction of ``coulomb_share`` of the limit."""
+
+
+def hardware_zoo_scenario(arm: ZooArm, task: Mapping[str, float] = ZOO_TASK) -> dict[str, Any]:
+    """The standard task on ``arm`` on hardware's terms: the fine-motion controller with a
+    ``[spec]`` and nothing else, against the ``[hardware]`` that spec's arm is.
+
+    An arm with a vendor preset (`HARDWARE_PRESETS`) gets it, its control period with it;
+    the others get the Panda's sensing (20-bit encoders, a 100 Hz filtered velocity, one
+    period of delay, 0.05 N m torque noise, a 1.6 ms lag) and actuation sized to the task
+    (`SIZED_TORQUE`).
+    """
+    import pinocchio as pin
+
+    from finemotion.studies.build import build_setup
+    from finemotion.studies.loading import parse_study
+
+    data = zoo_scenario(arm, task)
+    preset = HARDWARE_PRESETS.get(arm.name)
+    spec: dict[str, Any] = {"arm": preset or "panda"}
+    hardware: dict[str, Any] = {"preset": preset or "panda"}
+    if preset is None:
+        setup = build_setup(parse_study(data).scenario)
+        model = setup.nominal.model
+        samples = setup.trajectory.sample(np.linspace(0.0, setup.trajectory.duration, 201))
+        pin_data = model.createData()
+        peak = np.abs(
+            [
+                pin.rnea(model, pin_data, q, v, a)
+                for q, v, a in zip(samples.q, samples.v, samples.a, strict=True)
+            ]
+        ).max(axis=0)
+        limits = np.maximum(SIZED_TORQUE["peak_factor"] * peak, SIZED_TORQUE["floor"])
+        sized = {
+            "torque_limits": [float(x) for x in np.round(limits, 3)],
+            "torque_rate_limit": [
+                float(x) for x in np.round(limits / SIZED_TORQUE["rise_time"], 3)
+            ],
+        }
+        spec |= sized
+        hardware |= sized | {
+            "coulomb_friction": [
+                float(x) for x in np.round(SIZED_TORQUE["coulomb_share"] * limits, 6)
+            ]
+        }
+    from finemotion.hardware import PRESETS
+
+    period = PRESETS[preset or "panda"][0]
+    substeps = max(1, round(period / data["dt"]))
+    return data | {
+        "name": f"zoo_hardware_{arm.name}",
+        "description": data["description"] + f", on the {preset or 'sized'} arm's terms",
+        "control_period": period,
+        "dt": period / substeps,
+        "controllers": ["fine_motion"],
+        "spec": spec,
+        "hardware": hardware,
+    }
+
+
+def run_hardware_zoo(
+    arms: Sequence[ZooArm] = ZOO_ARMS,
+    *,
+    task: Mapping[str, float] = ZOO_TASK,
+    executor: Any = "local",
+    max_workers: int | None = None,
+) -> list[dict[str, Any]]:
+    """`hardware_zoo_scenario` on every arm: one row per arm (the study layer's row, plus
+    ``arm``, ``nv``, the spec's ``preset`` and its control period)."""
+    from finemotion.studies.executors import open_executor
+    from finemotion.studies.loading import parse_study
+    from finemotion.studies.runner import run_study
+
+    rows: list[dict[str, Any]] = []
+    with open_executor(executor, max_workers) as pool:
+        for arm in arms:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", FinemotionWarning)  # the ideal zoo reports them
+                data = hardware_zoo_scenario(arm, task)
+                study = parse_study(data)
+                nv = arm.load().nv
+            result = run_study(study, executor=pool, progress=False)
+            for row in result.rows:
+                rows.append(
+                    {
+                        "arm": arm.name,
+                        "nv": nv,
+                        "preset": HARDWARE_PRESETS.get(arm.name, "sized"),
+                        "period_ms": 1e3 * data["control_period"],
+                        **row,
+                    }
+                )
+    return rows
+
+
+def hardware_zoo_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The docs' table of the hardware zoo: arm, its spec, and the fine-motion controller's
+    status, contact, band error and tracking error after the settle time [um, mm], and the
+    control instants at which the arm's rate limiter and saturation changed the command."""
+    lines = [
+        "| arm | nv | spec | period [ms] | status | contact | band error [um] "
+        "| tracking error [mm] | rate-limited instants | saturated instants |",
+        "|" + "---|" * 10,
+    ]
+    for row in rows:
+        band, tracking = row["band_error_m"], row["tracking_error_m"]
+        contact = row["contact"]
+        lines.append(
+            f"| {row['arm']} | {row['nv']} | {row['preset']} | {row['period_ms']:g} "
+            f"| {row['status']} | {'-' if contact is None else ('yes' if contact else 'no')} "
+            f"| {'-' if band is None else f'{1e6 * band:.1f}'} "
+            f"| {'-' if tracking is None else f'{1e3 * tracking:.2f}'} "
+            f"| {row['rate_limit_events']} | {row['saturation_events']} |"
+        )
     return "\n".join(lines) + "\n"
