@@ -336,8 +336,8 @@ class UnstableGainWarning(FinemotionWarning):
 
 
 class InfeasibleSpecWarning(FinemotionWarning):
-    """The arm an [`ArmSpec`][finemotion.ArmSpec] states cannot do the task as asked: its
-    encoders are too coarse for the band, or its limits too low for the motion.
+    """The arm an [`ArmSpec`][finemotion.ArmSpec] states may not do the task as asked: its
+    encoders are coarser than the clearance, or its limits too low for the motion.
 
     Attributes:
         figure: the spec's figure that makes the task infeasible (``'counts_per_revolution'``,

@@ -496,7 +496,7 @@ def _within_rate_of_tracking(
 
 def _check_feasible(spec: ArmSpec, model: Robot, trajectory: JointTrajectory, samples: Any) -> None:
     """Warn ([`InfeasibleSpecWarning`][finemotion.InfeasibleSpecWarning]) when the encoders
-    are too coarse for the clearance (the tool moves more than a tenth of it per count),
+    are too coarse for the clearance (the tool moves more than the clearance per count),
     or the motion's torque (the model's inverse dynamics along the plan) exceeds the
     limits or its rate the rate limit."""
     import pinocchio as pin
@@ -510,14 +510,15 @@ def _check_feasible(spec: ArmSpec, model: Robot, trajectory: JointTrajectory, sa
             J = model.tool_jacobian(q)
             worst = max(worst, float(np.linalg.norm(J, axis=0) @ steps))
         clearance = float(task.delta)
-        if worst > 0.1 * clearance:
+        if worst > clearance:
             counts = int(spec.counts_per_revolution or 0)
             needed = int(2 ** math.ceil(math.log2(counts * worst / (0.1 * clearance))))
             warnings.warn(
                 InfeasibleSpecWarning(
                     f"counts_per_revolution = {counts} moves the tool up to {worst:.3g} m per "
-                    f"count, more than a tenth of the {clearance:g} m clearance: the band "
-                    f"cannot be held; {needed} counts per revolution would",
+                    f"count, more than the {clearance:g} m clearance: the band may not hold "
+                    f"(it rests on the observer resolving below one count); {needed} counts "
+                    "per revolution would put a count under a tenth of the clearance",
                     figure="counts_per_revolution",
                     needed=needed,
                 ),
