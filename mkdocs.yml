@@ -79,6 +79,7 @@ nav:
   - On real hardware:
       - What the hardware does to the claim: real_hardware.md
       - "The campaign's report": campaigns/paper_claim_realistic/report.md
+      - Run on a Franka: franka.md
   - Bring your own URDF arm: own_arm.md
   - Arm zoo: zoo.md
   - API reference:
@@ -90,6 +91,7 @@ nav:
       - Stabilizers: api/stabilizers.md
       - Plants, simulation and results: api/simulation.md
       - Sensing and actuation: api/hardware.md
+      - Driving an arm: api/arms.md
       - Identification: api/identification.md
       - Studies and campaigns: api/studies.md
       - Plots and animations: api/plotting.md

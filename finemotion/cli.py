@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import math
 import os
@@ -263,6 +264,86 @@ def _run(args: argparse.Namespace) -> int:
     return _completion(result.rows, f"{args.out}/summary.json")
 
 
+def _drive(args: argparse.Namespace) -> int:
+    from finemotion.drive import check_spec
+    from finemotion.drivers import Driver, SimulatedDriver
+    from finemotion.errors import SpecMismatchError
+    from finemotion.studies import check_runs, load_study, output_folder
+    from finemotion.studies.build import build_plant, build_setup, build_spec
+    from finemotion.studies.driving import drive_study, study_run, write_drive_outputs
+    from finemotion.studies.journal import locked_folder
+
+    study = load_study(args.scenario)
+    run = study_run(study, args.controller)  # before anything is written or connected
+    check_runs(study)
+    spec = build_spec(run.scenario)
+    if spec is None:
+        raise SpecMismatchError(
+            f"{study.name} has no [spec]: driving an arm needs one that states it (e.g. "
+            "[spec] arm = 'fr3', designed = true)",
+            figure="spec",
+        )
+    driver: Driver
+    if args.arm == "franka":
+        from finemotion.drivers.franka import FrankaDriver
+
+        if args.host is None:
+            raise ConfigError("--arm franka needs --host (the arm's address)", name="host")
+        driver = FrankaDriver(args.host, recover=args.recover)
+    else:
+        if args.host is not None:
+            raise ConfigError("--host goes with --arm franka", name="host", value=args.host)
+        from finemotion.drivers.franka import FRANKA_ARMS
+
+        setup = build_setup(run.scenario)
+        guess = run.scenario.values["robot"]["q_guess"]
+        where = setup.q0 if guess is None else setup.model.as_configuration(guess, "q_guess")
+        arm = setup.true_arm
+        if spec.name in FRANKA_ARMS:  # a simulated Franka carries its rotors
+            arm = arm.with_rotor_inertia(FRANKA_ARMS[spec.name]["rotor_inertia"])
+        driver = SimulatedDriver(
+            build_plant(run.scenario, dataclasses.replace(setup, true_arm=arm)),
+            where,
+            period=run.scenario.values[""]["control_period"],
+            spec=spec,
+            model=setup.model,
+            compensates_gravity=True,
+        )
+    check_spec(driver, spec)
+    out = args.out if args.out is not None else os.path.join("results", f"{study.name}-drive")
+    with locked_folder(output_folder(out)) as folder:
+        outcome = drive_study(study, driver, controller=args.controller)
+        write_drive_outputs(outcome, folder, arm=args.arm)
+    final, row = outcome.final
+    print(f"wrote {out}/summary.json, {out}/report.md, {out}/drive.json")
+    dry = outcome.dry_run
+    print(f"dry run: {dry.status}, band error {_mm(outcome.dry_row['band_error_m'])} mm")
+    if outcome.arm_run is None and args.arm != "simulated":
+        print(
+            "finemotion: error: the dry run did not succeed, so the arm was not driven: "
+            f"{outcome.dry_row['reason'] or dry.message}",
+            file=sys.stderr,
+        )
+        return NONE_COMPLETED
+    timing = final.timing
+    late = final.health.late_share if final.health is not None else None
+    print(
+        f"{args.arm}: {final.status}, band error {_mm(row['band_error_m'])} mm, "
+        f"step p50 {_us(timing['step_s']['p50'])} us, p99 {_us(timing['step_s']['p99'])} us, "
+        f"late ticks {'-' if late is None else f'{100 * late:.2f} %'}"
+        + (f"; {final.message}" if final.message else "")
+    )
+    return 0 if final.status == "completed" else NONE_COMPLETED
+
+
+def _mm(value: object) -> str:
+    return "-" if not isinstance(value, float) else f"{1e3 * value:.4g}"
+
+
+def _us(value: float | None) -> str:
+    return "-" if value is None else f"{1e6 * value:.0f}"
+
+
 def _campaign(args: argparse.Namespace) -> int:
     from finemotion.studies import (
         check_runs,
@@ -463,6 +544,32 @@ def build_parser() -> argparse.ArgumentParser:
     _plant_option(ident)
     ident.set_defaults(run=_identify)
 
+    drive = sub.add_parser(
+        "drive",
+        help="run a scenario's controller on an arm: a dry run against a simulated one, then "
+        "the arm",
+    )
+    drive.add_argument("scenario", help="a .toml file, or a name from `finemotion scenarios`")
+    drive.add_argument(
+        "--arm",
+        required=True,
+        choices=("franka", "simulated"),
+        help="franka: a Franka (FR3, Panda) through pylibfranka; simulated: the dry run only",
+    )
+    drive.add_argument("--host", default=None, help="the arm's address (--arm franka)")
+    drive.add_argument(
+        "--out", default=None, help="output directory (default ./results/SCENARIO-drive)"
+    )
+    drive.add_argument(
+        "--controller", default="fine_motion", help="which of the scenario's controllers"
+    )
+    drive.add_argument(
+        "--recover",
+        action="store_true",
+        help="clear a reflex the arm is stopped by before starting (only when asked)",
+    )
+    drive.set_defaults(run=_drive)
+
     camp = sub.add_parser(
         "campaign", help="a robustness campaign: a scenario under many drawn conditions"
     )
@@ -529,7 +636,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``finemotion`` console script."""
     args = build_parser().parse_args(argv)
     _say_skipped_outputs()
-    if args.run in (_run, _reproduce, _campaign, _bench, _identify):
+    if args.run in (_run, _reproduce, _campaign, _bench, _identify, _drive):
         # Once, here, before any worker starts: without the compiled step, say so.
         from finemotion._compiled import note_python_path, step_backend
 

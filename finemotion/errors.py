@@ -16,6 +16,9 @@ from collections.abc import Iterable, Sequence
 
 __all__ = [
     "AmbiguousFrameError",
+    "ArmConnectionError",
+    "ArmError",
+    "ArmReflexError",
     "ConfigError",
     "ExecutorError",
     "FinemotionError",
@@ -42,6 +45,7 @@ __all__ = [
     "RoundingLevelInertiaWarning",
     "SimulationDivergedError",
     "SingularConstraintError",
+    "SpecMismatchError",
     "SurfaceSingularityError",
     "URDFNotFoundError",
     "URDFParseError",
@@ -687,3 +691,60 @@ class RoundingLevelInertiaWarning(FinemotionWarning):
         self.links = tuple(dict.fromkeys(link for link, _, _ in self.violations))
         self.mass_tolerance = mass_tolerance
         self.inertia_tolerance = inertia_tolerance
+
+
+# ---------------------------------------------------------------------- a real arm
+
+
+class ArmError(FinemotionError):
+    """Something a real arm (or its driver) did or refused
+    ([`finemotion.drivers`][finemotion.drivers]).
+
+    Attributes:
+        arm: the driver's name (``"franka"``, ``"simulated"``).
+    """
+
+    def __init__(self, message: str, *, arm: str) -> None:
+        super().__init__(message)
+        self.arm = arm
+
+
+class ArmConnectionError(ArmError):
+    """The arm could not be reached, or the connection was lost (``host`` names it)."""
+
+    def __init__(self, message: str, *, arm: str, host: str | None = None) -> None:
+        super().__init__(message, arm=arm)
+        self.host = host
+
+
+class ArmReflexError(ArmError):
+    """The arm stopped itself: one of its reflexes fired (a torque discontinuity, a torque or a
+    speed beyond its limits, a communication gap). The arm is stopped; it moves again only
+    after a recovery the user asks for (``driver.recover()``, ``finemotion drive --recover``).
+
+    Attributes:
+        reflexes: the reflexes' names, as the arm gives them (e.g.
+            ``"controller_torque_discontinuity"``).
+        detail: the vendor library's message, whole.
+    """
+
+    def __init__(self, message: str, *, arm: str, reflexes: Iterable[str], detail: str) -> None:
+        super().__init__(message, arm=arm)
+        self.reflexes = tuple(reflexes)
+        self.detail = detail
+
+
+class SpecMismatchError(ConfigError):
+    """The spec given does not state the arm the driver drives (its period, its limits).
+
+    Attributes:
+        figure: the spec's field that does not match.
+        arm_value: what the arm has.
+    """
+
+    def __init__(
+        self, message: str, *, figure: str, value: object = None, arm_value: object = None
+    ) -> None:
+        super().__init__(message, name=figure, value=value)
+        self.figure = figure
+        self.arm_value = arm_value

@@ -345,6 +345,32 @@ class FrontEndLaw:
             high = np.minimum(high, last + self.rate_step)
         return low, np.maximum(high, low)
 
+    def compiled(self) -> Any:
+        """Its compiled form (``finemotion._step.FrontEnd``, the real-time step's), or
+        ``None`` without the extension or on an arm with continuous joints."""
+        from finemotion._extension import STEP
+
+        if STEP is None or self._angles:
+            return None
+        out = STEP.FrontEnd()
+        out.observe = self.observe
+        out.predict = self.predict
+        out.reject = self.reject
+        out.anti_windup = self.anti_windup
+        out.delay_periods = self.delay_periods
+        out.period = self.period
+        out.decay = self._decay
+        out.average = self._average
+        out.friction_velocity = self.friction_velocity
+        out.gains = self.gains
+        none = np.zeros(0)
+        out.limits = none if self.limits is None else self.limits
+        out.rate_step = none if self.rate_step is None else self.rate_step
+        friction = self.coulomb is not None and self.viscous is not None
+        out.coulomb = self.coulomb if friction else none
+        out.viscous = self.viscous if friction else none
+        return out
+
     def describe(self) -> dict[str, Any]:
         """What the front end chose, and why: name -> ``{"value", "why"}``."""
         return {name: {"value": value, "why": why} for name, (value, why) in self.choices.items()}

@@ -26,6 +26,8 @@ STATUSES = {
     "singular": "the joint-space decomposition became singular (J2 near singular)",
     "indefinite_model": "the controller's model lost its positive-definite mass matrix",
     "failed": "the controller or the plant raised an error",
+    "stopped": "on an arm: the safety envelope or the guard stopped it, cleanly, before the end",
+    "reflex": "on an arm: one of the arm's own reflexes stopped it",
 }
 """Why a run ended, by status name."""
 

@@ -676,6 +676,31 @@ class Robot:
         theta[-self.nv :] = b
         return self.with_parameters(theta)
 
+    def with_rotor_inertia(self, inertia: ArrayLike | float) -> Robot:
+        """A new Robot whose joints also carry their motors' inertia as the joints see it
+        (the armature, ``I_r``, reflected through the gears) [kg m^2 or kg].
+
+        URDFs leave it out. It adds ``diag(I_r)`` to ``M(q)``, so that the plants that step
+        this Robot (its ``mass_matrix`` and Pinocchio's forward dynamics) carry it; the
+        inertial parameters and the regressor do not (a controller's model of the links is
+        unchanged), so it is for a true arm, not for a controller's model. The URDF this Robot
+        writes (`to_urdf`) has no place for it and leaves it out.
+
+        Args:
+            inertia: a scalar for every joint, or shape (nv,), each >= 0 and finite.
+        """
+        values = np.full(self.nv, inertia, dtype=float) if np.ndim(inertia) == 0 else inertia
+        values = check.vector(values, self.nv, "inertia")
+        if np.any(values < 0.0):
+            raise ConfigError(
+                f"rotor inertia must be >= 0 on every joint, got {values.tolist()}",
+                name="inertia",
+                value=inertia,
+            )
+        model = self._model.copy()
+        model.armature = np.asarray(values, dtype=float)
+        return self._derived(model)
+
     def perturbed(
         self,
         *,

@@ -74,22 +74,27 @@ struct SlidingModeLaw {
 
 struct SampledSlidingModeLaw {
   static constexpr const char *name = "SampledSlidingModeStabilizer";
-  // a, b, nu, period, boundary_layer, compensation, delay_periods
-  using Args = std::tuple<double, double, double, double, double, double, int>;
-  double a, b, nu, period, inverse_period, inverse_layer, compensation;
+  // a, b, nu, period, boundary_layer, compensation, delay_periods, filter_gain (0: the one-step
+  // estimate, else the low-pass gain g = 1 - exp(-2 pi f_d T) of disturbance_cutoff f_d)
+  using Args = std::tuple<double, double, double, double, double, double, int, double>;
+  double a, b, nu, period, inverse_period, inverse_layer, compensation, filter_gain;
   int delay;
+  bool filtered;
   SampledSlidingModeLaw(double a_, double b_, double nu_, double period_, double boundary_layer,
-                        double compensation_, int delay_)
+                        double compensation_, int delay_, double filter_gain_)
       : a(positive(a_, name, "a", true)), b(positive(b_, name, "b")),
         nu(positive(nu_, name, "nu")), period(positive(period_, name, "period")),
         inverse_period(1.0 / period), inverse_layer(1.0 / positive(boundary_layer, name,
                                                                    "boundary_layer")),
         compensation(at_most(positive(compensation_, name, "compensation", true), 1.0, name,
                              "compensation")),
+        filter_gain(at_most(positive(filter_gain_, name, "filter_gain", true), 1.0, name,
+                            "filter_gain")),
         delay(static_cast<int>(at_most(positive(delay_, name, "delay_periods", true), 1000.0,
-                                       name, "delay_periods"))) {}
-  // (phi_dot_m[k-1], u[k-1], ..., u[k-1-d]) per component.
-  int state_size() const { return 2 + delay; }
+                                       name, "delay_periods"))),
+        filtered(filter_gain > 0.0) {}
+  // (phi_dot_m[k-1], u[k-1], ..., u[k-1-d]) per component, and the filtered estimate.
+  int state_size() const { return 2 + delay + (filtered ? 1 : 0); }
   void evaluate(const Vec &phi, const Vec &phi_dot, const Vec &state, Vec &u, Vec &rate) const {
     const long m = phi.size();
     Vec d_hat(m), p = phi, pd = phi_dot;
@@ -97,6 +102,10 @@ struct SampledSlidingModeLaw {
       const double cause = state[(1 + delay) * m + i];
       const double value = (phi_dot[i] - state[i]) * inverse_period - cause;
       d_hat[i] = std::min(std::max(value, -b), b);
+      if (filtered) {
+        const double last = state[(2 + delay) * m + i];
+        d_hat[i] = last + filter_gain * (d_hat[i] - last);
+      }
     }
     for (int j = delay; j > 0; --j) {
       for (long i = 0; i < m; ++i) {
@@ -114,6 +123,7 @@ struct SampledSlidingModeLaw {
     fresh.head(m) = phi_dot;
     fresh.segment(m, m) = u;
     if (delay) fresh.segment(2 * m, delay * m) = state.segment(m, delay * m);
+    if (filtered) fresh.segment((2 + delay) * m, m) = d_hat;
     rate = (fresh - state) * inverse_period;
   }
 };

@@ -16,10 +16,13 @@
 
 #include "step.hpp"
 
+#include <pinocchio/algorithm/rnea.hpp>
+
 #include <boost/python.hpp>
 
 #include <nanobind/nanobind.h>
 #include <nanobind/eigen/dense.h>
+#include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/variant.h>
@@ -81,6 +84,27 @@ struct ComputedTorqueLaw {
 };
 
 using ControllerLaw = std::variant<FineMotionLaw, SlotineLiLaw, ComputedTorqueLaw>;
+
+// FrontEndLaw.compiled(): what the front end resolved to (finemotion/frontend.py).
+struct FrontEndForm {
+  bool observe = false, predict = false, reject = false, anti_windup = true;
+  int delay_periods = 0;
+  double period = 0.0, decay = 0.0, average = 0.0, friction_velocity = 0.05;
+  Vec gains, limits, rate_step, coulomb, viscous;  // empty: none
+};
+
+// What the real-time step guards (finemotion.drive.Guard): the arm's own limits on what leaves,
+// the gravity the arm adds itself, and the safety envelope.
+struct GuardForm {
+  Vec limits, rate_step, initial;  // empty limits / rate_step: none
+  bool gravity = false;            // the arm compensates its gravity: send tau - g_model(q)
+  double band = kInf, tracking = kInf, speed = kInf;
+  int speed_ticks = 1;  // a speed beyond `speed` stops on this many ticks in a row
+  std::vector<SurfaceLaw> surface;  // the envelope's surface (empty: no band check)
+  double delta = 0.0;
+  long frame = -1;
+};
+
 
 // A Push: a constant force at the tool point for start <= t < end.
 struct PushForce {
@@ -493,6 +517,296 @@ class Run {
   }
 };
 
+// ------------------------------------------------------------------ the real-time step
+
+void configure(Controller &c, const ControllerLaw &law, std::unique_ptr<Tool> &tool) {
+  c.nq_is_nv = c.model.nq == c.model.nv;
+  c.nv = c.model.nv;
+  std::visit(
+      [&](const auto &l) {
+        using L = std::decay_t<decltype(l)>;
+        if constexpr (std::is_same_v<L, FineMotionLaw>) {
+          set_fine_motion(c, l);
+          tool.reset(new Tool(c.model, l.frame));
+          c.tool = tool.get();
+        } else if constexpr (std::is_same_v<L, SlotineLiLaw>) {
+          set_slotine_li(c, l);
+        } else {
+          set_computed_torque(c, l);
+        }
+      },
+      law);
+}
+
+// Why a tick stopped (finemotion.drive.STOPS, in this order).
+enum Stop : int {
+  kRunning = 0,
+  kReading = 1,   // a reading that is not finite
+  kCommand = 2,   // the law's torque is not finite
+  kBand = 3,      // the tool left the band by more than the envelope's margin
+  kTracking = 4,  // the tool is farther from its point than the envelope's bound
+  kSpeed = 5,     // a joint faster than the envelope's bound
+  kLaw = 6,       // the law stopped (singular constraint, indefinite model, no gradient)
+  kEnd = 7,       // past the last tick
+};
+
+// The control step of a real arm's loop, one tick per call, every buffer allocated here at
+// construction: the law (and its front end) on what the arm reported, the envelope checked
+// first, the command guarded (finite, the arm's gravity taken out, clipped to the arm's
+// limits) into `command`, the state moved one period on, the tick logged.
+class Realtime {
+ public:
+  Realtime(nb::handle controller_model, const ControllerLaw &law,
+           const std::optional<FrontEndForm> &front, const GuardForm &guard, const Vec &z0,
+           double period, const RowMat &q_d, const RowMat &v_d, const RowMat &a_d,
+           const RowMat &x_d)
+      : controller_(model_of(controller_model)), guard_model_(controller_.model),
+        guard_data_(guard_model_), envelope_tool_(nullptr) {
+    Controller &c = controller_;
+    configure(c, law, law_tool_);
+    const long nq = c.model.nq, nv = c.model.nv;
+    period_ = positive(period, "Realtime", "period");
+    rows_ = q_d.rows();
+    if (rows_ < 1 || v_d.rows() != rows_ || a_d.rows() != rows_ || x_d.rows() != rows_ ||
+        q_d.cols() != nq || v_d.cols() != nv || a_d.cols() != nv || x_d.cols() != 3)
+      refuse("Realtime", "the desired motion must have one row per tick of (" +
+                             std::to_string(nq) + ", " + std::to_string(nv) + ", " +
+                             std::to_string(nv) + ", 3) entries");
+    q_d_ = q_d;
+    v_d_ = v_d;
+    a_d_ = a_d;
+    x_d_ = x_d;
+    long nz = c.nz;
+    if (front.has_value()) {
+      if (nq != nv) refuse("Realtime", "the compiled front end needs an arm with nq == nv");
+      set_front_end(*front, nv);
+      nz += front_.state_size;
+    }
+    same_size(z0.size(), nz, "Realtime", "z0");
+    z_ = z0;
+    // The guard.
+    guard_ = guard;
+    if (guard.speed_ticks < 1) refuse("Guard", "speed_ticks must be >= 1");
+    if (guard.limits.size()) finite_vector(guard.limits, nv, "Guard", "limits");
+    if (guard.rate_step.size()) finite_vector(guard.rate_step, nv, "Guard", "rate_step");
+    finite_vector(guard.initial, nv, "Guard", "initial");
+    last_ = guard.initial;
+    if (!guard.surface.empty()) {
+      check_frame(guard.frame, c.model, "Guard");
+      envelope_tool_.reset(new Tool(c.model, guard.frame));
+      envelope_surface_ = Surface{guard.surface};
+    }
+    const bool fine = c.law == Law::FineMotion;
+    log_.reset(new Log(rows_, static_cast<int>(nq), static_cast<int>(nv), static_cast<int>(nz),
+                       c.p, fine ? c.nv - c.m : c.nv, fine ? c.m : 0));
+    sent_ = RowMat::Constant(rows_, nv, kNaN);
+    band_ = Vec::Constant(rows_, kNaN);
+    distance_ = Vec::Constant(rows_, kNaN);
+    command_ = Vec::Zero(nv);
+    z_dot_ = Vec::Zero(nz);
+    q_in_ = Vec::Constant(nq, kNaN);
+    v_in_ = Vec::Constant(nv, kNaN);
+  }
+
+  // One tick on what the arm reported: 0, or why it stopped (Stop); `command` holds the
+  // torque to send when it returns 0, and is left as it was otherwise.
+  int step(nb::DRef<const Vec> q_m, nb::DRef<const Vec> v_m) {
+    const Controller &c = controller_;
+    if (q_m.size() != c.model.nq || v_m.size() != c.model.nv)
+      refuse("Realtime.step", "q has " + std::to_string(q_m.size()) + " entries and v " +
+                                  std::to_string(v_m.size()) + ", expected " +
+                                  std::to_string(c.model.nq) + " and " +
+                                  std::to_string(c.model.nv));
+    q_in_ = q_m;
+    v_in_ = v_m;
+    return tick();
+  }
+
+  // `step` on the reading written into `q_in` and `v_in` (no argument to convert: the tick
+  // makes no Python object).
+  int tick() {
+    Controller &c = controller_;
+    const long k = tick_;
+    if (k >= rows_) return stop(kEnd, static_cast<double>(k));
+    if (!q_in_.allFinite() || !v_in_.allFinite()) return stop(kReading, kNaN);
+    q_ = q_in_;
+    v_ = v_in_;
+    const double speed = v_.cwiseAbs().maxCoeff();
+    fast_ = speed <= guard_.speed ? 0 : fast_ + 1;
+    if (fast_ >= guard_.speed_ticks) return stop(kSpeed, speed);
+    if (envelope_tool_) {
+      const Vec3 x = envelope_tool_->position(q_);
+      const int m = envelope_surface_.dim();
+      Vec theta(m);
+      Mat G(m, 3), unused(m, 3);
+      try {
+        envelope_surface_.evaluate(x, nullptr, theta, G, unused);
+      } catch (const RunError &e) {
+        law_error_ = e.kind;
+        return stop(kLaw, kNaN);
+      }
+      const double band = (theta.array() - guard_.delta).abs().maxCoeff();
+      const double distance = (x - x_d_.row(k).transpose()).norm();
+      band_[k] = band;
+      distance_[k] = distance;
+      if (!(band <= guard_.band)) return stop(kBand, band);
+      if (!(distance <= guard_.tracking)) return stop(kTracking, distance);
+    }
+    const Vec q_d = q_d_.row(k).transpose(), v_d = v_d_.row(k).transpose(),
+              a_d = a_d_.row(k).transpose();
+    try {
+      if (has_front_)
+        front_.step(c, q_, v_, z_, q_d, v_d, a_d, cmd_, z_dot_);
+      else
+        c.step(q_, v_, z_, q_d, v_d, a_d, cmd_, z_dot_);
+    } catch (const RunError &e) {
+      law_error_ = e.kind;
+      return stop(kLaw, e.value);
+    }
+    if (!cmd_.tau.allFinite()) return stop(kCommand, kNaN);
+    Vec out = cmd_.tau;
+    if (guard_.gravity)
+      out -= pinocchio::computeGeneralizedGravity(guard_model_, guard_data_, In(q_));
+    bool clipped = false;
+    if (guard_.limits.size()) {
+      const Vec limited = out.cwiseMax(-guard_.limits).cwiseMin(guard_.limits);
+      clipped = clipped || limited != out;
+      out = limited;
+    }
+    if (guard_.rate_step.size()) {
+      const Vec limited =
+          out.cwiseMax(last_ - guard_.rate_step).cwiseMin(last_ + guard_.rate_step);
+      clipped = clipped || limited != out;
+      out = limited;
+    }
+    if (clipped) ++clips_;
+    command_ = out;
+    last_ = out;
+    sent_.row(k) = out.transpose();
+    log_->write(k * period_, q_, v_, z_, c.theta_hat(z_), cmd_);
+    z_ += period_ * z_dot_;
+    tick_ = k + 1;
+    return kRunning;
+  }
+
+  // The torque to send, (nv,): a view of the step's own buffer.
+  nb::ndarray<nb::numpy, const double, nb::ndim<1>> command(nb::handle self) const {
+    return nb::ndarray<nb::numpy, const double, nb::ndim<1>>(
+        command_.data(), {static_cast<size_t>(command_.size())}, self);
+  }
+
+  // The reading's buffers `tick` steps on, (nq,) and (nv,): writable views.
+  nb::ndarray<nb::numpy, double, nb::ndim<1>> input(nb::handle self, bool velocity) {
+    Vec &buffer = velocity ? v_in_ : q_in_;
+    return nb::ndarray<nb::numpy, double, nb::ndim<1>>(
+        buffer.data(), {static_cast<size_t>(buffer.size())}, self);
+  }
+
+  // The rate limit goes on from this command (the one sent before the first tick).
+  void start_from(nb::DRef<const Vec> command) {
+    same_size(command.size(), controller_.model.nv, "Realtime.start_from", "command");
+    if (!command.allFinite()) refuse("Realtime.start_from", "the command must be finite");
+    last_ = command;
+  }
+
+  long ticks() const { return tick_; }
+  long clips() const { return clips_; }
+  double stop_value() const { return stop_value_; }
+  std::string law_error() const { return law_error_; }
+  int state_size() const { return static_cast<int>(z_.size()); }
+  Vec state() const { return z_; }
+
+  // The ticks logged: the rows RunLog.stack gives (t, q, v, z, theta, tau, S, e, lam, u, cond),
+  // and what left (sent), the band and the distance the envelope measured.
+  nb::dict logs() const {
+    const Log &log = *log_;
+    const long k = log.count;
+    nb::dict out;
+    out["t"] = Vec(log.t.head(k));
+    out["q"] = RowMat(log.q.topRows(k));
+    out["v"] = RowMat(log.v.topRows(k));
+    out["z"] = RowMat(log.z.topRows(k));
+    out["theta"] = RowMat(log.theta.topRows(k));
+    out["tau"] = RowMat(log.tau.topRows(k));
+    out["S"] = RowMat(log.S.topRows(k));
+    out["e"] = RowMat(log.e.topRows(k));
+    out["lam"] = RowMat(log.lam.topRows(k));
+    out["u"] = RowMat(log.u.topRows(k));
+    out["cond"] = Vec(log.cond.head(k));
+    out["sent"] = RowMat(sent_.topRows(k));
+    out["band"] = Vec(band_.head(k));
+    out["distance"] = Vec(distance_.head(k));
+    return out;
+  }
+
+ private:
+  Controller controller_;
+  Model guard_model_;
+  Data guard_data_;
+  std::unique_ptr<Tool> law_tool_, envelope_tool_, front_tool_;
+  FrontEnd front_;
+  bool has_front_ = false;
+  Surface envelope_surface_;
+  GuardForm guard_;
+  RowMat q_d_, v_d_, a_d_, x_d_, sent_;
+  Vec z_, z_dot_, q_, v_, q_in_, v_in_, command_, last_, band_, distance_;
+  Command cmd_;
+  std::unique_ptr<Log> log_;
+  long rows_ = 0, tick_ = 0, clips_ = 0, fast_ = 0;
+  double period_ = 0.0, stop_value_ = kNaN;
+  std::string law_error_;
+
+  int stop(int why, double value) {
+    stop_value_ = value;
+    return why;
+  }
+
+  void set_front_end(const FrontEndForm &f, long nv) {
+    const char *owner = "FrontEnd";
+    FrontEnd &fe = front_;
+    fe.set_model(controller_.model);
+    fe.nv = static_cast<int>(nv);
+    fe.observe = f.observe;
+    fe.predict = f.predict;
+    fe.reject = f.reject;
+    fe.anti_windup = f.anti_windup;
+    if (f.delay_periods < 0 || f.delay_periods > 1000)
+      refuse(owner, "delay_periods must be in [0, 1000], got " + std::to_string(f.delay_periods));
+    fe.delay = f.delay_periods;
+    fe.period = positive(f.period, owner, "period");
+    if (std::abs(fe.period - period_) > 1e-12 * period_)
+      refuse(owner, "the front end's period " + shown(fe.period) + " s is not the loop's " +
+                        shown(period_) + " s");
+    fe.decay = at_most(positive(f.decay, owner, "decay", true), 1.0, owner, "decay");
+    fe.average = at_most(positive(f.average, owner, "average", true), 1.0, owner, "average");
+    fe.friction_velocity = positive(f.friction_velocity, owner, "friction_velocity");
+    finite_vector(f.gains, 3, owner, "gains");
+    fe.l_q = f.gains[0];
+    fe.l_v = f.gains[1];
+    fe.l_d = f.gains[2];
+    fe.limited = f.limits.size() > 0;
+    if (fe.limited) fe.limits = finite_vector(f.limits, nv, owner, "limits");
+    fe.rated = f.rate_step.size() > 0;
+    if (fe.rated) fe.rate_step = finite_vector(f.rate_step, nv, owner, "rate_step");
+    fe.friction = f.coulomb.size() > 0;
+    if (fe.friction) {
+      fe.coulomb = finite_vector(f.coulomb, nv, owner, "coulomb");
+      fe.viscous = finite_vector(f.viscous, nv, owner, "viscous");
+    }
+    fe.damping = fe.model.damping;
+    fe.period_damping = (fe.period * fe.damping).asDiagonal();
+    fe.history = (fe.delay + 1) * fe.nv;
+    fe.state_size = 4 * fe.nv + 1 + 2 * fe.history;
+    fe.keeps = controller_.law == Law::FineMotion;
+    if (fe.keeps) {
+      front_tool_.reset(new Tool(fe.model, controller_.tool->frame));
+      fe.tool = front_tool_.get();
+      fe.surface = &controller_.surface;
+    }
+    has_front_ = true;
+  }
+};
+
 // The tool point and the surface along a logged run: x, xdot, x_desired, theta and G.
 nb::dict measure(nb::handle robot_model, long frame, const std::vector<SurfaceLaw> &parts,
                  const RowMat &q, const RowMat &v, const RowMat &q_desired) {
@@ -612,5 +926,57 @@ NB_MODULE(_step, m) {
       .def("step", &Run::step)
       .def("advance", &Run::advance)
       .def("run", &Run::run);
+  nb::class_<FrontEndForm>(m, "FrontEnd")
+      .def(nb::init<>())
+      .def_rw("observe", &FrontEndForm::observe)
+      .def_rw("predict", &FrontEndForm::predict)
+      .def_rw("reject", &FrontEndForm::reject)
+      .def_rw("anti_windup", &FrontEndForm::anti_windup)
+      .def_rw("delay_periods", &FrontEndForm::delay_periods)
+      .def_rw("period", &FrontEndForm::period)
+      .def_rw("decay", &FrontEndForm::decay)
+      .def_rw("average", &FrontEndForm::average)
+      .def_rw("friction_velocity", &FrontEndForm::friction_velocity)
+      .def_rw("gains", &FrontEndForm::gains)
+      .def_rw("limits", &FrontEndForm::limits)
+      .def_rw("rate_step", &FrontEndForm::rate_step)
+      .def_rw("coulomb", &FrontEndForm::coulomb)
+      .def_rw("viscous", &FrontEndForm::viscous);
+  nb::class_<GuardForm>(m, "Guard")
+      .def(nb::init<>())
+      .def_rw("limits", &GuardForm::limits)
+      .def_rw("rate_step", &GuardForm::rate_step)
+      .def_rw("initial", &GuardForm::initial)
+      .def_rw("gravity", &GuardForm::gravity)
+      .def_rw("band", &GuardForm::band)
+      .def_rw("tracking", &GuardForm::tracking)
+      .def_rw("speed", &GuardForm::speed)
+      .def_rw("speed_ticks", &GuardForm::speed_ticks)
+      .def_rw("surface", &GuardForm::surface)
+      .def_rw("delta", &GuardForm::delta)
+      .def_rw("frame", &GuardForm::frame);
+  nb::class_<Realtime>(m, "Realtime")
+      .def(nb::init<nb::handle, const ControllerLaw &, const std::optional<FrontEndForm> &,
+                    const GuardForm &, const Vec &, double, const RowMat &, const RowMat &,
+                    const RowMat &, const RowMat &>())
+      .def("step", &Realtime::step)
+      .def("tick", &Realtime::tick)
+      .def_prop_ro("q_in", [](nb::handle self) {
+        return nb::cast<Realtime &>(self).input(self, false);
+      })
+      .def_prop_ro("v_in", [](nb::handle self) {
+        return nb::cast<Realtime &>(self).input(self, true);
+      })
+      .def("start_from", &Realtime::start_from)
+      .def_prop_ro("command", [](nb::handle self) {
+        return nb::cast<const Realtime &>(self).command(self);
+      })
+      .def_prop_ro("ticks", &Realtime::ticks)
+      .def_prop_ro("clips", &Realtime::clips)
+      .def_prop_ro("stop_value", &Realtime::stop_value)
+      .def_prop_ro("law_error", &Realtime::law_error)
+      .def_prop_ro("state_size", &Realtime::state_size)
+      .def_prop_ro("state", &Realtime::state)
+      .def("logs", &Realtime::logs);
   m.def("measure", &measure);
 }

@@ -216,6 +216,41 @@ struct Controller {
                    const Vec &a_d, Command &cmd, Vec &z_dot);
 };
 
+// ------------------------------------------------------------------ the front end
+
+// FrontEndLaw (finemotion/frontend.py), operation by operation: the extended-state observer,
+// the prediction across the delay and the lag, disturbance rejection, friction compensation,
+// command shaping and anti-windup around one of the laws above. Arms with nq == nv.
+struct FrontEnd {
+  bool observe = false, predict = false, reject = false, anti_windup = true, friction = false;
+  bool limited = false, rated = false, keeps = false;
+  int nv = 0, delay = 0, history = 0, state_size = 0;
+  double period = 0.0, decay = 0.0, average = 0.0, friction_velocity = 0.05;
+  double l_q = 0.0, l_v = 0.0, l_d = 0.0;
+  Vec limits, rate_step, coulomb, viscous, damping;
+  Mat period_damping;
+  Model model;  // the controller's model as given (the law's copy may hold its estimate)
+  Data data;
+  Tool *tool = nullptr;  // the fine-motion law's tool point: the kept row J_phi M^-1
+  Surface *surface = nullptr;
+
+  FrontEnd() : data(model) {}
+  void set_model(const Model &m) {
+    model = m;
+    data = Data(model);
+  }
+
+  Vec gravity(const Vec &q);
+  Vec acceleration(const Vec &q, const Vec &v, const Vec &tau);
+  // The law's step through the front end: `law_z` is z's head (the law's state), `z_dot` the
+  // whole rate (the law's, then the front end's).
+  void step(Controller &law, const Vec &q_m, const Vec &v_m, const Vec &z, const Vec &q_d,
+            const Vec &v_d, const Vec &a_d, Command &cmd, Vec &z_dot);
+};
+
+// shape_command: the point of the box [low, high] closest to tau keeping a.tau (a empty: clip).
+Vec shape_command(const Vec &tau, const Vec &low, const Vec &high, const Vec *a);
+
 // ------------------------------------------------------------------ the plant
 
 struct Plant {

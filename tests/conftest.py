@@ -2,15 +2,21 @@
 
 After the whole session, no process started by the tests may be left running and none may
 be listening on a socket (multiprocessing's resource tracker, which exits with this
-interpreter, aside).
+interpreter, aside). A test marked ``paced`` has the machine to itself (`machine_share`).
 """
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import psutil
 import pytest
-from helpers import ROBOT_NAMES, load
+from helpers import REPO, ROBOT_NAMES, load
 
 import finemotion as fm
 
@@ -100,6 +106,26 @@ def nothing_left_running():
         if c.status == psutil.CONN_LISTEN and c.pid in ours
     ]
     assert listening == [], f"sockets left listening after the tests: {listening}"
+
+
+_MACHINE = Path(tempfile.gettempdir()) / (
+    f"finemotion-tests-{os.getuid()}-{hashlib.sha256(str(REPO).encode()).hexdigest()[:12]}.lock"
+)
+
+
+@pytest.fixture(autouse=True)
+def machine_share(request: pytest.FixtureRequest):
+    """A test marked ``paced`` (a loop against the wall clock: a dry run, the Franka
+    simulator) has the machine to itself: it takes an exclusive lock that every other test,
+    in every xdist worker, takes shared. A loaded machine would stall a paced loop for a
+    reason that is not the code's."""
+    exclusive = request.node.get_closest_marker("paced") is not None
+    with _MACHINE.open("a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -557,7 +557,7 @@ def test_the_extension_checks_every_size_and_value_it_receives():
     _refused(lambda: run_with(frame=10_000), "frame 10000 is not a frame")
     _refused(lambda: run_with(surface=[]), "the surface has 0 components")
     _refused(
-        lambda: step.SampledSlidingModeStabilizer(10, 50, 10, 1e-3, 0.1, 1.0, -1),
+        lambda: step.SampledSlidingModeStabilizer(10, 50, 10, 1e-3, 0.1, 1.0, -1, 0.0),
         "delay_periods must be >= 0",
     )
     _refused(lambda: step.BaumgarteStabilizer(0.0, 1.0), "a must be > 0")
@@ -586,7 +586,7 @@ def test_the_extension_checks_every_size_and_value_it_receives():
     # The crash: a stabilizer with 3 periods of delay given a state sized for none
     # (it wrote out of bounds and aborted the process): refused, sizes checked.
     delayed = law.compiled()
-    delayed.stabilizer = step.SampledSlidingModeStabilizer(10, 50, 10, 1e-3, 0.1, 1.0, 3)
+    delayed.stabilizer = step.SampledSlidingModeStabilizer(10, 50, 10, 1e-3, 0.1, 1.0, 3, 0.0)
     kernel = step.Run(arm, belief, plant_form, delayed, 1e3)
     assert kernel.state_size == law.init().size + 3
     _refused(

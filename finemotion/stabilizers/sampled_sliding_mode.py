@@ -79,7 +79,7 @@ class SampledSlidingModeStabilizer(Stabilizer):
         compensation: weight of the disturbance estimate, in [0, 1] (0: layer only).
         delay_periods: the measurement's delay the law predicts across, in whole periods.
         disturbance_cutoff: the disturbance estimate's low-pass cutoff ``f_d`` [Hz]
-            (``None``: the one-step estimate; a filtered one has no compiled form yet).
+            (``None``: the one-step estimate).
     """
 
     kind = "sampled_sliding_mode"
@@ -257,7 +257,7 @@ class SampledSlidingModeStabilizer(Stabilizer):
         }
 
     def compiled(self) -> Any:
-        if STEP is None or self.disturbance_cutoff is not None:
+        if STEP is None:
             return None
         return STEP.SampledSlidingModeStabilizer(
             self.a,
@@ -267,4 +267,5 @@ class SampledSlidingModeStabilizer(Stabilizer):
             self.boundary_layer,
             self.compensation,
             self.delay_periods,
+            self._filter_gain,
         )
