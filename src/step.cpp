@@ -243,6 +243,22 @@ struct Log {
       : t(rows), cond(rows), q(rows, nq), v(rows, nv), z(rows, nz), theta(rows, p),
         tau(rows, nv), S(rows, nv), e(rows, k), lam(rows, m), u(rows, m) {}
 
+  // The logged rows, as RunLog.stack names them (t, q, v, z, theta, tau, S, e, lam, u, cond).
+  void rows(nb::dict &out) const {
+    const long k = count;
+    out["t"] = Vec(t.head(k));
+    out["q"] = RowMat(q.topRows(k));
+    out["v"] = RowMat(v.topRows(k));
+    out["z"] = RowMat(z.topRows(k));
+    out["theta"] = RowMat(theta.topRows(k));
+    out["tau"] = RowMat(tau.topRows(k));
+    out["S"] = RowMat(S.topRows(k));
+    out["e"] = RowMat(e.topRows(k));
+    out["lam"] = RowMat(lam.topRows(k));
+    out["u"] = RowMat(u.topRows(k));
+    out["cond"] = Vec(cond.head(k));
+  }
+
   // A sample: the state, the controller's state and the estimate its law uses, the command.
   void write(double time, const Vec &q_, const Vec &v_, const Vec &z_, const Vec &theta_,
              const Command &c) {
@@ -376,18 +392,7 @@ class Run {
       }
     }
     nb::dict out;
-    const long k = log.count;
-    out["t"] = Vec(log.t.head(k));
-    out["q"] = RowMat(log.q.topRows(k));
-    out["v"] = RowMat(log.v.topRows(k));
-    out["z"] = RowMat(log.z.topRows(k));
-    out["theta"] = RowMat(log.theta.topRows(k));
-    out["tau"] = RowMat(log.tau.topRows(k));
-    out["S"] = RowMat(log.S.topRows(k));
-    out["e"] = RowMat(log.e.topRows(k));
-    out["lam"] = RowMat(log.lam.topRows(k));
-    out["u"] = RowMat(log.u.topRows(k));
-    out["cond"] = Vec(log.cond.head(k));
+    log.rows(out);
     if (failed) {
       nb::dict e;
       e["kind"] = error.kind;
@@ -722,17 +727,7 @@ class Realtime {
     const Log &log = *log_;
     const long k = log.count;
     nb::dict out;
-    out["t"] = Vec(log.t.head(k));
-    out["q"] = RowMat(log.q.topRows(k));
-    out["v"] = RowMat(log.v.topRows(k));
-    out["z"] = RowMat(log.z.topRows(k));
-    out["theta"] = RowMat(log.theta.topRows(k));
-    out["tau"] = RowMat(log.tau.topRows(k));
-    out["S"] = RowMat(log.S.topRows(k));
-    out["e"] = RowMat(log.e.topRows(k));
-    out["lam"] = RowMat(log.lam.topRows(k));
-    out["u"] = RowMat(log.u.topRows(k));
-    out["cond"] = Vec(log.cond.head(k));
+    log.rows(out);
     out["sent"] = RowMat(sent_.topRows(k));
     out["band"] = Vec(band_.head(k));
     out["distance"] = Vec(distance_.head(k));

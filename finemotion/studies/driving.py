@@ -65,13 +65,7 @@ def study_run(study: Study, controller: str) -> Run:
             f"{study.name} draws its conditions ([vary]): drive a scenario, not a campaign",
             name="scenario",
         )
-    if controller not in study.controllers:
-        raise ConfigError(
-            f"controller {controller!r} is not in study '{study.name}'; its controllers are: "
-            f"{', '.join(study.controllers)}",
-            name="controller",
-            value=controller,
-        )
+    study.require_controller(controller)
     return study.run(0, controller)
 
 

@@ -173,13 +173,7 @@ def run_one(study: Study, controller: str, condition: int | str = 0) -> Simulati
             [`run_study`][finemotion.studies.run_study], which makes it
             an ``"error"`` row).
     """
-    if controller not in study.controllers:
-        raise ConfigError(
-            f"controller {controller!r} is not in study '{study.name}'; its controllers are: "
-            f"{', '.join(study.controllers)}",
-            name="controller",
-            value=controller,
-        )
+    study.require_controller(controller)
     index = condition
     if isinstance(condition, str):
         names = list(study.variants) or ["nominal"]

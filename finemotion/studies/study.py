@@ -306,6 +306,20 @@ class Study:
         """
         return iter(self._runs)
 
+    def require_controller(self, controller: str) -> None:
+        """Refuse a controller the study does not have, naming those it has.
+
+        Raises:
+            ConfigError: ``controller`` is not one of the study's controllers.
+        """
+        if controller not in self.controllers:
+            raise ConfigError(
+                f"controller {controller!r} is not in study '{self.name}'; its controllers "
+                f"are: {', '.join(self.controllers)}",
+                name="controller",
+                value=controller,
+            )
+
     def run(self, condition: int, controller: str) -> Run:
         """One run: ``controller`` under condition number ``condition``, its scenario parsed
         and checked (without listing the others).
