@@ -355,6 +355,16 @@ def _check_finemotion(tokens: list[str], where: str) -> bool:
             campaign.with_samples(args.samples)
     elif args.command == "reproduce":
         paper_study(quick=args.quick, plant=args.plant)
+    elif args.command == "drive":
+        # What the command refuses before it connects: the scenario, its controller, a spec
+        # (test_drive.py runs the dry run; test_franka.py the arm, against its simulator).
+        from finemotion.studies.build import build_spec
+        from finemotion.studies.driving import study_run
+
+        run = study_run(load_study(args.scenario), args.controller)
+        assert build_spec(run.scenario) is not None, f"{where}: {args.scenario} has no [spec]"
+        assert (args.host is not None) == (args.arm == "franka"), where
+        return False
     else:
         pytest.fail(f"{where}: no check for `finemotion {args.command}`: run it or add one")
     check_executor(args.executor, args.workers)

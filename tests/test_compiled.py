@@ -651,7 +651,19 @@ print(code, [run["status"] for run in summary["runs"]], result.config["backend"]
 def test_without_a_compiler_it_installs_and_runs_on_the_python_path(tmp_path):
     env = {**os.environ, "CXX": str(tmp_path / "no-such-compiler")}
     built = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "-w", str(tmp_path), "-v"],
+        # The build's requirements are this environment's (the dev extra).
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(REPO),
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(tmp_path),
+            "-v",
+        ],
         env=env,
         capture_output=True,
         text=True,

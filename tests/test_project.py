@@ -81,7 +81,20 @@ def test_paper_urdf_is_the_packaged_one():
 def test_wheel_ships_the_paper_arm_and_loads_it_when_installed(tmp_path):
     wheel_dir = tmp_path / "wheel"
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheel_dir), str(REPO)],
+        # The build's requirements are this environment's (the dev extra): an isolated build
+        # would install pin again before it compiles anything.
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(wheel_dir),
+            str(REPO),
+        ],
         check=True,
         capture_output=True,
     )
