@@ -91,7 +91,20 @@ def _run_pytest(
     options = [f"--deselect={test}" for test in deselect]
     with out.open("w") as f:
         done = subprocess.run(
-            [python, "-m", "pytest", "-m", "numerics", "-p", "no:cacheprovider", "-q", *options],
+            # Two workers, as the suite itself (the quoted log takes whole lines from both).
+            [
+                python,
+                "-m",
+                "pytest",
+                "-m",
+                "numerics",
+                "-n",
+                "2",
+                "-p",
+                "no:cacheprovider",
+                "-q",
+                *options,
+            ],
             cwd=REPO,
             env=env,
             stdout=f,
