@@ -129,7 +129,9 @@ _READ_PAGE = """() => {
     const body = document.querySelector('article') || document.body;
     const walker = document.createTreeWalker(body, NodeFilter.SHOW_TEXT);
     const parts = [];
-    while (walker.nextNode()) {
+    // Bounded: a page whose DOM kept growing under the walk could hold the test forever.
+    let left = 200000;
+    while (left-- > 0 && walker.nextNode()) {
         const parent = walker.currentNode.parentElement;
         if (!parent || parent.closest('pre, code, script, style, math')) continue;
         if (!parent.checkVisibility()) continue;
@@ -158,6 +160,7 @@ def test_every_page_reads_cleanly_in_a_headless_browser(site, served):
         )
         try:
             page = browser.new_page()
+            page.set_default_timeout(60_000)  # every wait on the page, not only navigation
             outside: list[str] = []
             errors: list[str] = []
             page.on(
