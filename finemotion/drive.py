@@ -293,6 +293,18 @@ def check_spec(driver: Driver, spec: ArmSpec | None) -> ArmSpec:
     return spec
 
 
+def _require_step() -> Any:
+    """The extension, or a ConfigError that says why it is not built here."""
+    if STEP is None:
+        from finemotion._extension import WHY
+
+        raise ConfigError(
+            f"driving an arm needs the compiled step, and it is not built here: {WHY}",
+            name="backend",
+        )
+    return STEP
+
+
 def realtime_step(
     controller: Controller,
     ticks: int,
@@ -309,13 +321,8 @@ def realtime_step(
             surface, its stabilizer or its front end has none: named).
     """
     from finemotion._compiled import _why_not
-    from finemotion._extension import WHY
 
-    if STEP is None:
-        raise ConfigError(
-            f"driving an arm needs the compiled step, and it is not built here: {WHY}",
-            name="backend",
-        )
+    step = _require_step()
     law = controller.compiled()
     front = controller.front_end
     front_form = None if front is None else front.compiled()
@@ -334,7 +341,7 @@ def realtime_step(
     samples = controller.trajectory.sample(times)
     kinematics = controller.model.tool_kinematics()
     x_desired = np.array([kinematics.position(q) for q in samples.q]).reshape(ticks, 3)
-    return STEP.Realtime(
+    return step.Realtime(
         controller.model.model,
         law,
         front_form,
@@ -360,11 +367,11 @@ def _guard(
     speed: float,
     speed_ticks: int,
 ) -> Any:
-    """The extension's ``Guard``: the spec's limits (100 %), the arm's gravity, the envelope."""
-    assert STEP is not None
+    """The extension's ``Guard``: `GUARD_SHARE` of the spec's limits, the arm's gravity, the
+    envelope."""
     levels = spec.joint_levels(model.nv, model.torque_limits)
     limits, rate = levels["torque_limits"], levels["torque_rate_limit"]
-    guard = STEP.Guard()
+    guard = _require_step().Guard()
     share = GUARD_SHARE
     guard.limits = np.zeros(0) if limits is None else share * np.asarray(limits, dtype=float)
     guard.rate_step = (

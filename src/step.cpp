@@ -277,6 +277,26 @@ struct Log {
   }
 };
 
+// The controller of a law's compiled form: its gains, its state's size, its tool point.
+void configure(Controller &c, const ControllerLaw &law, std::unique_ptr<Tool> &tool) {
+  c.nq_is_nv = c.model.nq == c.model.nv;
+  c.nv = c.model.nv;
+  std::visit(
+      [&](const auto &l) {
+        using L = std::decay_t<decltype(l)>;
+        if constexpr (std::is_same_v<L, FineMotionLaw>) {
+          set_fine_motion(c, l);
+          tool.reset(new Tool(c.model, l.frame));
+          c.tool = tool.get();
+        } else if constexpr (std::is_same_v<L, SlotineLiLaw>) {
+          set_slotine_li(c, l);
+        } else {
+          set_computed_torque(c, l);
+        }
+      },
+      law);
+}
+
 // ------------------------------------------------------------------ the run
 
 class Run {
@@ -290,22 +310,7 @@ class Run {
                         std::to_string(c.model.nv) + ") and the plant's (nq " +
                         std::to_string(plant_.model.nq) + ", nv " +
                         std::to_string(plant_.model.nv) + ") differ");
-    c.nq_is_nv = c.model.nq == c.model.nv;
-    c.nv = c.model.nv;
-    std::visit(
-        [&](const auto &l) {
-          using L = std::decay_t<decltype(l)>;
-          if constexpr (std::is_same_v<L, FineMotionLaw>) {
-            set_fine_motion(c, l);
-            controller_tool_.reset(new Tool(c.model, l.frame));
-            c.tool = controller_tool_.get();
-          } else if constexpr (std::is_same_v<L, SlotineLiLaw>) {
-            set_slotine_li(c, l);
-          } else {
-            set_computed_torque(c, l);
-          }
-        },
-        law);
+    configure(c, law, controller_tool_);
     Plant &pl = plant_;
     pl.damping = finite_vector(plant.damping, pl.model.nv, "FreePlant", "damping");
     pl.damped = (pl.damping.array() != 0.0).any();
@@ -523,25 +528,6 @@ class Run {
 };
 
 // ------------------------------------------------------------------ the real-time step
-
-void configure(Controller &c, const ControllerLaw &law, std::unique_ptr<Tool> &tool) {
-  c.nq_is_nv = c.model.nq == c.model.nv;
-  c.nv = c.model.nv;
-  std::visit(
-      [&](const auto &l) {
-        using L = std::decay_t<decltype(l)>;
-        if constexpr (std::is_same_v<L, FineMotionLaw>) {
-          set_fine_motion(c, l);
-          tool.reset(new Tool(c.model, l.frame));
-          c.tool = tool.get();
-        } else if constexpr (std::is_same_v<L, SlotineLiLaw>) {
-          set_slotine_li(c, l);
-        } else {
-          set_computed_torque(c, l);
-        }
-      },
-      law);
-}
 
 // Why a tick stopped (finemotion.drive.STOPS, in this order).
 enum Stop : int {

@@ -24,8 +24,6 @@ from finemotion.drivers.franka import FRANKA_ARMS
 from finemotion.studies import load_study
 from finemotion.studies.build import build_controller, build_plant, build_setup
 
-pytestmark = pytest.mark.skipif(STEP is None, reason="the compiled step is not built")
-
 STEP_TOLERANCE = 1e-12
 """One step from the same state, relative to the largest entry: the compiled step's contract
 (test_compiled.py). Measured here: 4e-15 on the torque, 7e-13 on the front end's rates

@@ -254,7 +254,7 @@ class FrankaDriver:
     def _write(self, tau: FloatArray, *, finished: bool) -> None:
         if self._control is None:
             raise ArmError("the Franka is not under torque control: call start()", arm=self.name)
-        command = self._lib.Torques([float(x) for x in tau])
+        command = self._lib.Torques(np.asarray(tau, dtype=float).tolist())
         if finished:
             command.motion_finished = True
         try:
