@@ -218,12 +218,18 @@ CHECKS: dict[str, Callable[[Path, str], None]] = {
 
 _SKIPPED_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_cache", ".mypy_cache"}
 _SKIPPED_DIRS |= {".cache", "site"}  # what a site build, in another process, writes
+# What the test run itself keeps in the checkout, written by other tests and by CI while a block
+# runs: CI's venvs and logs (the quoted-number log), the Franka simulator's venv and its lock.
+_SCRATCH_PREFIXES = (".ci-", ".franka-sim-venv")
 
 
 def _repo_files() -> set[str]:
     files = set()
     for root, dirs, names in os.walk(REPO):
-        dirs[:] = [d for d in dirs if d not in _SKIPPED_DIRS and not d.startswith(".ci-")]
+        dirs[:] = [
+            d for d in dirs if d not in _SKIPPED_DIRS and not d.startswith(_SCRATCH_PREFIXES)
+        ]
+        names = [n for n in names if root != str(REPO) or not n.startswith(_SCRATCH_PREFIXES)]
         files.update(os.path.relpath(os.path.join(root, n), REPO) for n in names)
     return files
 
