@@ -41,7 +41,7 @@ execute_process(
   OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 find_package(nanobind CONFIG REQUIRED)
 
-nanobind_add_module(_step NB_STATIC NOMINSIZE src/step.cpp src/controller.cpp src/kinematics.cpp src/frontend.cpp)
+nanobind_add_module(_step NB_STATIC NOMINSIZE src/step.cpp src/controller.cpp src/kinematics.cpp src/frontend.cpp src/hardware.cpp)
 target_include_directories(_step PRIVATE "${FINEMOTION_PIN_PREFIX}/include" "${FINEMOTION_EIGEN_INCLUDE}")
 # The definitions Pinocchio's own CMake configuration gives its users (it is not used: it
 # asks for the build-only packages of urdfdom and coal).

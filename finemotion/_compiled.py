@@ -11,8 +11,12 @@ operation, for
 - every shipped stabilizer ([`KINDS`][finemotion.stabilizers.KINDS]);
 - plane, sphere, cylinder and wave surfaces, and intersections of them;
 - a [`FreePlant`][finemotion.FreePlant], alone or with a [`Push`][finemotion.Push];
-- RK4, sampled or continuous, without [`Hardware`][finemotion.Hardware] (a progress bar
-  fills when the compiled loop returns).
+- RK4, sampled or continuous (a progress bar fills when the compiled loop returns);
+- under sampled control, the controller's front end ([`FrontEnd`][finemotion.FrontEnd], from
+  its [`ArmSpec`][finemotion.ArmSpec]) and the arm's [`Hardware`][finemotion.Hardware]
+  (every effect of [`HardwareLoop`][finemotion.hardware.HardwareLoop], its noises drawn in
+  Python from the run's seeded generator, in the order the Python loop draws them), on arms
+  whose joints have one angle each (no continuous joint).
 
 Each class declares its compiled form next to its mathematics (``compiled()``: a typed struct
 of the extension, or ``None``), and this module only asks for them: a class without one, or
@@ -45,6 +49,7 @@ from finemotion.errors import (
     SimulationDivergedError,
     SurfaceSingularityError,
 )
+from finemotion.hardware import HardwareLoop
 from finemotion.plants.plant import Plant
 from finemotion.surfaces import IntersectionSurface, Surface
 
@@ -94,9 +99,10 @@ def _why_not(plant: Plant, controller: Controller) -> str:
             f"the plant {type(plant).__name__} has no compiled step here (a FreePlant has one, "
             "alone or with a Push: an external force other than a Push has no compiled form)"
         )
-    if controller.front_end is not None:
+    if controller.front_end is not None and controller.front_end.compiled() is None:
         return (
-            "the controller's front end (spec=) has no compiled form: its run takes the Python path"
+            "the controller's front end (spec=) has no compiled form on an arm with continuous "
+            "joints: its run takes the Python path"
         )
     constraint = controller.constraint
     stabilizer = getattr(controller, "stabilizer", None)
@@ -112,12 +118,14 @@ def _why_not(plant: Plant, controller: Controller) -> str:
 
 @dataclass
 class CompiledRun:
-    """A run's loop in the extension: built once, then `run`."""
+    """A run's loop in the extension: built once, then `run`. With ``devices`` (the run's
+    hardware) its logs hold the sensing columns and the hardware's counts."""
 
     plant: Plant
     controller: Controller
     max_velocity: float
     kernel: Any
+    devices: HardwareLoop | None = None
 
     def step(
         self, q: FloatArray, v: FloatArray, z: FloatArray, desired: tuple[FloatArray, ...]
@@ -150,8 +158,10 @@ class CompiledRun:
             desired = trajectory.sample(times[::substeps])
         else:
             desired = trajectory.sample(np.concatenate([times, times[:-1] + 0.5 * h]))
+        instants = desired.q.shape[0] if sampled else 0
+        noise = np.zeros((0, 0)) if self.devices is None else self.devices.noises(instants)
         logs = self.kernel.run(
-            times, q, v, z, h, substeps, sampled, desired.q, desired.v, desired.a
+            times, q, v, z, h, substeps, sampled, desired.q, desired.v, desired.a, noise
         )
         error = self._error(logs.pop("error"))
         n = logs["t"].size
@@ -190,25 +200,38 @@ def compiled_run(
     controller: Controller,
     *,
     integrator: str,
-    hardware: object,
+    hardware: HardwareLoop | None,
     max_velocity: float,
 ) -> tuple[CompiledRun | None, str]:
-    """The compiled loop of this run, or ``None`` and why it takes the Python path."""
+    """The compiled loop of this run (through ``hardware``, the run's chain of effects, if
+    any), or ``None`` and why it takes the Python path."""
     if _STEP is None:
         note_python_path()
         return None, _WHY
     if integrator != "rk4":
         return None, f"the integrator {integrator!r} has no compiled step (only 'rk4')"
-    if hardware is not None:
-        return None, "a run through Hardware has no compiled step"
     plant_form = plant.compiled()
-    law = None if controller.front_end is not None else controller.compiled()
-    if plant_form is None or law is None:
+    law = controller.compiled()
+    front = controller.front_end
+    front_form = None if front is None else front.compiled()
+    if plant_form is None or law is None or (front is not None and front_form is None):
         return None, _why_not(plant, controller)
+    hardware_form = None if hardware is None else hardware.compiled()
+    if hardware is not None and (hardware_form is None or hardware.model is not controller.model):
+        return None, (
+            "the hardware has no compiled form here (an arm with continuous joints, or an "
+            "effect that is not finemotion.hardware's own)"
+        )
     kernel = _STEP.Run(
-        plant.robot.model, controller.model.model, plant_form, law, float(max_velocity)
+        plant.robot.model,
+        controller.model.model,
+        plant_form,
+        law,
+        float(max_velocity),
+        front_form,
+        hardware_form,
     )
-    return CompiledRun(plant, controller, float(max_velocity), kernel), ""
+    return CompiledRun(plant, controller, float(max_velocity), kernel, hardware), ""
 
 
 def choose_backend(
@@ -217,7 +240,7 @@ def choose_backend(
     controller: Controller,
     *,
     integrator: str,
-    hardware: object,
+    hardware: HardwareLoop | None,
     max_velocity: float,
 ) -> CompiledRun | None:
     """The compiled loop that ``backend`` (one of `BACKENDS`) gives this run, or ``None`` for

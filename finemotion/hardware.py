@@ -529,6 +529,15 @@ class HardwareLoop:
     robot: Robot
     period: float
     model: Robot | None = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        # A subclass that changes what the effects do, but not the compiled form, has none:
+        # the compiled loop never runs effects it does not know.
+        super().__init_subclass__(**kwargs)
+        changes = any(name in cls.__dict__ for name in ("measure", "command", "apply", "friction"))
+        if changes and "compiled" not in cls.__dict__:
+            cls.compiled = _no_compiled_form  # type: ignore[method-assign,assignment]
+
     rng: np.random.Generator = field(init=False)
     encoder: Encoder | None = field(init=False)
     position_noise: GaussianNoise | None = field(init=False)
@@ -608,6 +617,71 @@ class HardwareLoop:
         """The control instants at which the rate limit changed the command."""
         return 0 if self.rate_limit is None else self.rate_limit.events
 
+    # ------------------------------------------------------------------ the compiled form
+
+    def compiled(self) -> Any:
+        """The chain's compiled form (``finemotion._step.Hardware``: the levels it resolved),
+        or ``None``: without the extension, on an arm with continuous joints (whose angles
+        the encoder reads), or when one of its effects is not the shipped class."""
+        from finemotion._extension import STEP
+
+        if STEP is None or self.robot.nq != self.robot.nv or not self._shipped():
+            return None
+        none = np.zeros(0)
+        out = STEP.Hardware()
+        out.encoder_step = none if self.encoder is None else self.encoder.step
+        out.position_noise = none if self.position_noise is None else self.position_noise.sigma
+        out.torque_noise = none if self.torque_noise is None else self.torque_noise.sigma
+        out.rate_step = none if self.rate_limit is None else self.rate_limit.step
+        out.limits = none if self.saturation is None else self.saturation.limits
+        out.period = self.period
+        velocity = self.velocity
+        if isinstance(velocity, DifferencedVelocity):
+            out.velocity = "difference" if velocity.gain is None else "filtered"
+            out.filter_gain = 0.0 if velocity.gain is None else velocity.gain
+        elif isinstance(velocity, ObservedVelocity):
+            out.velocity = "observer"
+            out.observer_alpha = velocity.observer.alpha
+            out.observer_beta = velocity.observer.beta
+        out.delay_periods = self.delay.periods
+        out.lag = self.lag.time_constant
+        friction = self.joint_friction
+        if friction.active:
+            out.coulomb = friction.coulomb
+            out.viscous = friction.viscous
+            out.stribeck = friction.stribeck
+            out.stribeck_velocity = friction.stribeck_velocity
+        return out
+
+    def _shipped(self) -> bool:
+        """Whether every effect is the class this module ships (the compiled form's)."""
+        parts: list[tuple[Any, tuple[type, ...]]] = [
+            (self.encoder, (Encoder,)),
+            (self.position_noise, (GaussianNoise,)),
+            (self.torque_noise, (GaussianNoise,)),
+            (self.rate_limit, (RateLimit,)),
+            (self.saturation, (Saturation,)),
+            (self.velocity, (DifferencedVelocity, ObservedVelocity)),
+        ]
+        if any(part is not None and type(part) not in kinds for part, kinds in parts):
+            return False
+        exact = [(self.delay, Delay), (self.lag, ActuatorLag), (self.joint_friction, JointFriction)]
+        if any(type(part) is not kind for part, kind in exact):
+            return False
+        velocity = self.velocity
+        return not isinstance(velocity, ObservedVelocity) or (
+            type(velocity.observer) is VelocityObserver and velocity.model is self.model
+        )
+
+    def noises(self, instants: int) -> FloatArray:
+        """The noises of ``instants`` control instants from the chain's generator, drawn as
+        the Python loop draws them: one row per instant, the position's ``nv`` then the
+        torque's ``nv`` (each only when on); shape (instants, 0) with no noise."""
+        width = self.robot.nv * (
+            (self.position_noise is not None) + (self.torque_noise is not None)
+        )
+        return self.rng.standard_normal((instants, width)) if width else np.zeros((instants, 0))
+
     # ------------------------------------------------------------------ sensing
 
     def measure(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -680,6 +754,11 @@ class HardwareLoop:
             h: the step [s].
         """
         return self.joint_friction(self.robot, q, v, a_free, h)
+
+
+def _no_compiled_form(loop: HardwareLoop) -> None:
+    """The compiled form of a chain whose subclass changed the effects: none."""
+    return None
 
 
 PRESETS: dict[str, tuple[float, dict[str, Any]]] = {

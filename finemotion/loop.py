@@ -41,8 +41,8 @@ loop, one row per plant step. The loop has three parts, each a small protocol:
 [`simulate`][finemotion.simulate] runs it with a plant, ``DIRECT`` or a
 ``SimulatedHardware``, and ``SIMULATED``; ``finemotion bench --realtime``
 (``finemotion.bench.realtime_loop``) with a ``WallClock``. The compiled step's
-``CompiledRun.run`` (``src/step.cpp``) is this loop's compiled form for a simulated clock and
-no hardware: the tests hold the two equal.
+``CompiledRun.run`` (``src/step.cpp``) is this loop's compiled form for a simulated clock,
+``DIRECT`` or a ``SimulatedHardware`` (``src/hardware.cpp``): the tests hold the two equal.
 
 **A real arm.** A driver that reads the arm's state and sends it torques (e.g. at 1 kHz) is
 an ``Arm``: its ``advance(t, q, v, tau, h)`` sends ``tau`` for the period and returns the

@@ -118,9 +118,9 @@ def simulate(
             ``Hardware()`` with every effect off): the controller sees the true state and
             its torque is applied exactly.
         backend: one of [`BACKENDS`][finemotion.BACKENDS]. ``"auto"``: the compiled step
-            where it covers the run (RK4 without hardware, a
-            [`FreePlant`][finemotion.FreePlant], the shipped controllers, stabilizers and
-            analytic surfaces), else the Python path; ``"python"``: the Python path, the
+            where it covers the run (RK4, a [`FreePlant`][finemotion.FreePlant], the shipped
+            controllers, front ends, stabilizers, analytic surfaces and hardware effects),
+            else the Python path; ``"python"``: the Python path, the
             reference; ``"compiled"``: the compiled step, or a
             [`ConfigError`][finemotion.ConfigError] that says why it does not apply. Both give
             the same run (the tests hold them equal); ``result.config["backend"]`` says which
@@ -225,12 +225,15 @@ def simulate(
             name="hardware",
         )
     max_velocity = check.positive(max_velocity, "max_velocity")
+    devices = None
+    if hardware is not None and control_period is not None:  # checked above: both or neither
+        devices = HardwareLoop(hardware, robot, float(control_period), model=controller.model)
     compiled = choose_backend(
         backend,
         plant,
         controller,
         integrator=integrator,
-        hardware=hardware,
+        hardware=devices,
         max_velocity=max_velocity,
     )
     q = robot.as_configuration(q0, "q0")
@@ -243,9 +246,6 @@ def simulate(
     if integrator == "rk4" and compiled is None:
         stage_times = times if sampled else np.concatenate([times, times[:-1] + 0.5 * dt])
         controller.prepare(stage_times[::substeps] if sampled else stage_times)
-    devices = None
-    if hardware is not None and control_period is not None:  # checked above: both or neither
-        devices = HardwareLoop(hardware, robot, float(control_period), model=controller.model)
     z = controller.init()
     rows = times.size if compiled is None else 0  # the compiled loop logs by itself
     log = RunLog(controller, plant, rows, hardware=devices is not None)
@@ -307,16 +307,18 @@ def simulate(
     result = _measure(logs, plant, controller, measured, status, message, config, compiled)
     if devices is None:
         return result
-    sensing = log.sensing()
+    if compiled is None:
+        sensing = log.sensing()
+        events = {"saturation": devices.saturation_events, "rate_limit": devices.rate_limit_events}
+    else:
+        sensing = {key: logs[key] for key in ("q_measured", "v_measured", "tau_applied")}
+        events = {key: int(logs[f"{key}_events"]) for key in ("saturation", "rate_limit")}
     return dataclasses.replace(
         result,
         q_measured=sensing["q_measured"],
         v_measured=sensing["v_measured"],
         tau_applied=sensing["tau_applied"],
-        hardware_events={
-            "saturation": devices.saturation_events,
-            "rate_limit": devices.rate_limit_events,
-        },
+        hardware_events=events,
     )
 
 

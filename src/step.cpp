@@ -8,8 +8,10 @@
 // in kinematics.cpp, the loop here), and tests/test_compiled.py holds the two equal.
 // It covers RK4 runs, sampled or continuous, of the fine-motion, Slotine-Li and
 // computed-torque controllers against a FreePlant (with or without a Push), on plane,
-// sphere, cylinder and wave surfaces and their intersections. finemotion/_compiled.py
-// decides when it applies and turns its results and errors into the Python ones.
+// sphere, cylinder and wave surfaces and their intersections; under sampled control, behind
+// the controller's front end (frontend.cpp) and through the arm's hardware (hardware.cpp).
+// finemotion/_compiled.py decides when it applies and turns its results and errors into the
+// Python ones.
 //
 // Rigid-body dynamics are Pinocchio's, from the same library the `pin` wheel loads: the
 // models are the Python objects' own, read through Boost.Python.
@@ -105,6 +107,16 @@ struct GuardForm {
   long frame = -1;
 };
 
+// HardwareLoop.compiled(): the effects a run's Hardware turned on (finemotion/hardware.py).
+struct HardwareForm {
+  Vec encoder_step, position_noise, torque_noise, rate_step, limits;  // empty: off
+  std::string velocity = "exact";  // VELOCITY_ESTIMATES
+  double period = 0.0, filter_gain = 0.0, observer_alpha = 0.0, observer_beta = 0.0;
+  int delay_periods = 0;
+  double lag = 0.0;
+  Vec coulomb, viscous, stribeck;  // empty: no friction
+  double stribeck_velocity = 0.01;
+};
 
 // A Push: a constant force at the tool point for start <= t < end.
 struct PushForce {
@@ -238,10 +250,13 @@ struct Log {
   long count = 0;
   Vec t, cond;
   RowMat q, v, z, theta, tau, S, e, lam, u;
+  RowMat q_measured, v_measured, tau_applied;  // with hardware (RunLog.sensing), else empty
 
-  Log(long rows, int nq, int nv, int nz, int p, int k, int m)
+  Log(long rows, int nq, int nv, int nz, int p, int k, int m, bool sensing = false)
       : t(rows), cond(rows), q(rows, nq), v(rows, nv), z(rows, nz), theta(rows, p),
-        tau(rows, nv), S(rows, nv), e(rows, k), lam(rows, m), u(rows, m) {}
+        tau(rows, nv), S(rows, nv), e(rows, k), lam(rows, m), u(rows, m),
+        q_measured(sensing ? rows : 0, nq), v_measured(sensing ? rows : 0, nv),
+        tau_applied(sensing ? rows : 0, nv) {}
 
   // The logged rows, as RunLog.stack names them (t, q, v, z, theta, tau, S, e, lam, u, cond).
   void rows(nb::dict &out) const {
@@ -257,6 +272,19 @@ struct Log {
     out["lam"] = RowMat(lam.topRows(k));
     out["u"] = RowMat(u.topRows(k));
     out["cond"] = Vec(cond.head(k));
+    if (q_measured.rows()) {
+      out["q_measured"] = RowMat(q_measured.topRows(k));
+      out["v_measured"] = RowMat(v_measured.topRows(k));
+      out["tau_applied"] = RowMat(tau_applied.topRows(k));
+    }
+  }
+
+  // The last row's hardware columns: what the sensing read, the torque the arm received.
+  void sensed(const Vec &q_read, const Vec &v_read, const Vec &applied) {
+    const long i = count - 1;
+    q_measured.row(i) = q_read.transpose();
+    v_measured.row(i) = v_read.transpose();
+    tau_applied.row(i) = applied.transpose();
   }
 
   // A sample: the state, the controller's state and the estimate its law uses, the command.
@@ -297,12 +325,113 @@ void configure(Controller &c, const ControllerLaw &law, std::unique_ptr<Tool> &t
       law);
 }
 
+// The front end of a law's compiled form (FrontEndLaw.compiled()), on an arm with nq == nv.
+void configure_front_end(FrontEnd &fe, const FrontEndForm &f, Controller &c,
+                         std::unique_ptr<Tool> &tool) {
+  const char *owner = "FrontEnd";
+  const long nv = c.model.nv;
+  if (c.model.nq != nv) refuse(owner, "the compiled front end needs an arm with nq == nv");
+  fe.set_model(c.model);
+  fe.nv = static_cast<int>(nv);
+  fe.observe = f.observe;
+  fe.predict = f.predict;
+  fe.reject = f.reject;
+  fe.anti_windup = f.anti_windup;
+  if (f.delay_periods < 0 || f.delay_periods > 1000)
+    refuse(owner, "delay_periods must be in [0, 1000], got " + std::to_string(f.delay_periods));
+  fe.delay = f.delay_periods;
+  fe.period = positive(f.period, owner, "period");
+  fe.decay = at_most(positive(f.decay, owner, "decay", true), 1.0, owner, "decay");
+  fe.average = at_most(positive(f.average, owner, "average", true), 1.0, owner, "average");
+  fe.friction_velocity = positive(f.friction_velocity, owner, "friction_velocity");
+  finite_vector(f.gains, 3, owner, "gains");
+  fe.l_q = f.gains[0];
+  fe.l_v = f.gains[1];
+  fe.l_d = f.gains[2];
+  fe.limited = f.limits.size() > 0;
+  if (fe.limited) fe.limits = finite_vector(f.limits, nv, owner, "limits");
+  fe.rated = f.rate_step.size() > 0;
+  if (fe.rated) fe.rate_step = finite_vector(f.rate_step, nv, owner, "rate_step");
+  fe.friction = f.coulomb.size() > 0;
+  if (fe.friction) {
+    fe.coulomb = finite_vector(f.coulomb, nv, owner, "coulomb");
+    fe.viscous = finite_vector(f.viscous, nv, owner, "viscous");
+  }
+  fe.damping = fe.model.damping;
+  fe.period_damping = (fe.period * fe.damping).asDiagonal();
+  fe.history = (fe.delay + 1) * fe.nv;
+  fe.state_size = 4 * fe.nv + 1 + 2 * fe.history;
+  fe.keeps = c.law == Law::FineMotion;
+  if (fe.keeps) {
+    tool.reset(new Tool(fe.model, c.tool->frame));
+    fe.tool = tool.get();
+    fe.surface = &c.surface;
+  }
+}
+
+// A run's hardware (HardwareLoop.compiled()) on the true arm `plant`, its observer on the
+// controller's model.
+void configure_devices(Devices &d, const HardwareForm &f, const Model &plant,
+                       const Model &controller) {
+  const char *owner = "Hardware";
+  const long nv = plant.nv;
+  if (plant.nq != nv) refuse(owner, "the compiled hardware needs an arm with nq == nv");
+  d.nv = static_cast<int>(nv);
+  d.period = positive(f.period, owner, "period");
+  auto optional = [&](const Vec &x, const char *name, bool zero_ok) {
+    if (!x.size()) return Vec();
+    finite_vector(x, nv, owner, name);
+    for (long i = 0; i < nv; ++i) positive(x[i], owner, name, zero_ok);
+    return Vec(x);
+  };
+  d.encoder_step = optional(f.encoder_step, "encoder_step", false);
+  d.position_sigma = optional(f.position_noise, "position_noise", true);
+  d.torque_sigma = optional(f.torque_noise, "torque_noise", true);
+  d.rate_step = optional(f.rate_step, "rate_step", false);
+  d.limits = optional(f.limits, "limits", false);
+  if (f.velocity == "exact") {
+    d.velocity = Velocity::Exact;
+  } else if (f.velocity == "difference") {
+    d.velocity = Velocity::Difference;
+  } else if (f.velocity == "filtered") {
+    d.velocity = Velocity::Filtered;
+    d.filter_gain = at_most(positive(f.filter_gain, owner, "filter_gain"), 1.0, owner, "filter_gain");
+  } else if (f.velocity == "observer") {
+    d.velocity = Velocity::Observer;
+    d.alpha = at_most(positive(f.observer_alpha, owner, "observer_alpha"), 1.0, owner,
+                      "observer_alpha");
+    d.beta = at_most(positive(f.observer_beta, owner, "observer_beta"), 1.0, owner,
+                     "observer_beta");
+    if (controller.nq != plant.nq || controller.nv != nv)
+      refuse(owner, "the observer's model must be the arm's size");
+    d.set_model(controller);
+  } else {
+    refuse(owner, "velocity must be one of ('exact', 'difference', 'filtered', 'observer'), got '" +
+                      f.velocity + "'");
+  }
+  if (f.delay_periods < 0 || f.delay_periods > 1000)
+    refuse(owner, "delay_periods must be in [0, 1000], got " + std::to_string(f.delay_periods));
+  d.delay = f.delay_periods;
+  d.lag = positive(f.lag, owner, "lag", true);
+  d.friction = f.coulomb.size() > 0;
+  if (d.friction) {
+    d.coulomb = optional(f.coulomb, "coulomb", true);
+    d.viscous = optional(f.viscous, "viscous", true);
+    d.stribeck = optional(f.stribeck, "stribeck", true);
+    for (long i = 0; i < nv; ++i)
+      if (!(d.stribeck[i] >= d.coulomb[i])) refuse(owner, "stribeck must be >= coulomb");
+    d.stribeck_velocity = positive(f.stribeck_velocity, owner, "stribeck_velocity");
+    d.dry = (d.stribeck.array() > 0.0).any();
+  }
+}
+
 // ------------------------------------------------------------------ the run
 
 class Run {
  public:
   Run(nb::handle plant_model, nb::handle controller_model, const FreePlantLaw &plant,
-      const ControllerLaw &law, double max_velocity)
+      const ControllerLaw &law, double max_velocity, const std::optional<FrontEndForm> &front,
+      const std::optional<HardwareForm> &hardware)
       : plant_(model_of(plant_model)), controller_(model_of(controller_model)) {
     Controller &c = controller_;
     if (c.model.nq != plant_.model.nq || c.model.nv != plant_.model.nv)
@@ -325,10 +454,18 @@ class Run {
       pl.tool = plant_tool_.get();
     }
     max_velocity_ = positive(max_velocity, "Run", "max_velocity");
+    if (front.has_value()) {
+      configure_front_end(front_, *front, c, front_tool_);
+      has_front_ = true;
+    }
+    if (hardware.has_value()) {
+      configure_devices(devices_, *hardware, pl.model, c.model);
+      has_devices_ = true;
+    }
   }
 
-  // The controller state's size: theta_hat and the stabilizer's state.
-  int state_size() const { return controller_.nz; }
+  // The controller state's size: theta_hat and the stabilizer's state (and the front end's).
+  int state_size() const { return controller_.nz + (has_front_ ? front_.state_size : 0); }
 
   // One control step, for the tests: (tau, lambda_hat, u_cs, S, e, condition, z_dot).
   nb::tuple step(const Vec &q, const Vec &v, const Vec &z, const Vec &q_d, const Vec &v_d,
@@ -340,7 +477,7 @@ class Run {
     Command cmd;
     Vec z_dot;
     try {
-      controller_.step(q, v, z, q_d, v_d, a_d, cmd, z_dot);
+      control(q, v, z, q_d, v_d, a_d, cmd, z_dot);
     } catch (const RunError &e) {
       throw nb::value_error(("the step stopped: " + e.kind).c_str());
     }
@@ -362,9 +499,10 @@ class Run {
   // The run: the loops of finemotion.loop.run_sampled and simulate's continuous RK4 loop.
   // `desired` holds (q_d, v_d, a_d) per row: sampled, at times[::substeps]; continuous, at
   // times and then at times[:-1] + dt / 2.
+  // With hardware, `noise` holds the noises of every control instant (Devices::start).
   nb::dict run(const Vec &times, const Vec &q0, const Vec &v0, const Vec &z0, double h,
                int substeps, bool sampled, const RowMat &q_d, const RowMat &v_d,
-               const RowMat &a_d) {
+               const RowMat &a_d, const RowMat &noise) {
     const long n = times.size() - 1;
     if (n < 1) refuse("run", "times must hold at least two instants");
     for (long k = 0; k < n; ++k)
@@ -380,8 +518,20 @@ class Run {
                         std::to_string(nq) + ", " + std::to_string(nv) + ", " +
                         std::to_string(nv) + ") entries");
     const Controller &c = controller_;
+    if ((has_front_ || has_devices_) && !sampled)
+      refuse("run", "a front end or hardware needs sampled control");
+    if (has_front_ && std::abs(front_.period - substeps * h) > 1e-12 * front_.period)
+      refuse("run", "the front end's period " + shown(front_.period) + " s is not the loop's " +
+                        shown(substeps * h) + " s");
+    if (has_devices_) {
+      if (std::abs(devices_.period - substeps * h) > 1e-12 * devices_.period)
+        refuse("run", "the hardware's period " + shown(devices_.period) +
+                          " s is not the loop's " + shown(substeps * h) + " s");
+      devices_.start(rows, noise);
+    }
     const bool fine = c.law == Law::FineMotion;
-    Log log(n + 1, plant_.model.nq, c.nv, c.nz, c.p, fine ? c.nv - c.m : c.nv, fine ? c.m : 0);
+    Log log(n + 1, plant_.model.nq, c.nv, state_size(), c.p, fine ? c.nv - c.m : c.nv,
+            fine ? c.m : 0, has_devices_);
     RunError error;
     bool failed = false;
     {
@@ -412,20 +562,38 @@ class Run {
     } else {
       out["error"] = nb::none();
     }
+    if (has_devices_) {
+      out["saturation_events"] = devices_.saturation_events;
+      out["rate_limit_events"] = devices_.rate_limit_events;
+    }
     return out;
   }
 
  private:
   Plant plant_;
   Controller controller_;
-  std::unique_ptr<Tool> controller_tool_, plant_tool_;
+  std::unique_ptr<Tool> controller_tool_, plant_tool_, front_tool_;
+  FrontEnd front_;
+  Devices devices_;
+  bool has_front_ = false, has_devices_ = false;
   double max_velocity_ = 1e3;
 
   void check_state(const char *owner, const Vec &q, const Vec &v, const Vec &z) const {
     same_size(q.size(), plant_.model.nq, owner, "q");
     same_size(v.size(), plant_.model.nv, owner, "v");
-    same_size(z.size(), controller_.nz, owner, "z");
+    same_size(z.size(), state_size(), owner, "z");
   }
+
+  // Controller.step: the law, through its front end if it has one.
+  void control(const Vec &q, const Vec &v, const Vec &z, const Vec &q_d, const Vec &v_d,
+               const Vec &a_d, Command &cmd, Vec &z_dot) {
+    if (has_front_)
+      front_.step(controller_, q, v, z, q_d, v_d, a_d, cmd, z_dot);
+    else
+      controller_.step(q, v, z, q_d, v_d, a_d, cmd, z_dot);
+  }
+
+  const Vec &theta_hat(const Vec &z) { return controller_.theta_hat(z); }
 
   void check(double t, const Vec &v) const {
     // np.abs(v).max(): a NaN anywhere makes the speed NaN.
@@ -445,37 +613,55 @@ class Run {
     }
   }
 
+  // finemotion.loop.run_sampled: at each control instant the hardware's measurement (the true
+  // state without hardware), the step on it, the command through the actuators; the arm
+  // stepped under the torque they apply.
   void run_sampled(const Vec &times, Vec q, Vec v, Vec z, double h, int substeps,
                    const RowMat &q_d, const RowMat &v_d, const RowMat &a_d, Log &log) {
     const long n = times.size() - 1;
-    Controller &c = controller_;
     Command cmd;
-    Vec z_dot, q_next, v_next;
-    auto desired = [&](long row, Command &out_cmd, Vec &out_rate, const Vec &q_, const Vec &v_,
-                       const Vec &z_) {
-      c.step(q_, v_, z_, q_d.row(row).transpose(), v_d.row(row).transpose(),
-             a_d.row(row).transpose(), out_cmd, out_rate);
+    Vec z_dot, q_next, v_next, q_m, v_m, target, tau;
+    auto instant = [&](long row, Vec &rate) {
+      const Vec q_d_row = q_d.row(row).transpose(), v_d_row = v_d.row(row).transpose(),
+                a_d_row = a_d.row(row).transpose();
+      if (has_devices_) {
+        devices_.measure(q, v, q_m, v_m);
+        control(q_m, v_m, z, q_d_row, v_d_row, a_d_row, cmd, rate);
+        target = devices_.command(cmd.tau);
+      } else {
+        control(q, v, z, q_d_row, v_d_row, a_d_row, cmd, rate);
+        target = cmd.tau;
+      }
     };
-    desired(0, cmd, z_dot, q, v, z);
+    auto applied = [&](double t, double step) {
+      tau = has_devices_ ? devices_.apply(t, q, v, target, step, plant_) : target;
+    };
+    auto logged = [&](double t, const Vec &z_row) {
+      log.write(t, q, v, z_row, theta_hat(z_row), cmd);
+      if (has_devices_) log.sensed(devices_.read_q(), devices_.read_v(), tau);
+    };
+    instant(0, z_dot);
     const double period = substeps * h;
     for (long k = 0; k < n; ++k) {
       const double t = times[k];
       const Vec z_now = z;
       if (k % substeps == 0) {
-        if (k) desired(k / substeps, cmd, z_dot, q, v, z);
+        if (k) instant(k / substeps, z_dot);
         z = z + period * z_dot;
       }
-      plant_.advance(t, q, v, cmd.tau, h, q_next, v_next);
-      log.write(t, q, v, z_now, controller_.theta_hat(z_now), cmd);
+      applied(t, h);
+      plant_.advance(t, q, v, tau, h, q_next, v_next);
+      logged(t, z_now);
       check(times[k + 1], v_next);
       q.swap(q_next);
       v.swap(v_next);
     }
     if (n % substeps == 0) {
       Vec ignored;
-      desired(n / substeps, cmd, ignored, q, v, z);
+      instant(n / substeps, ignored);
     }
-    log.write(times[n], q, v, z, controller_.theta_hat(z), cmd);
+    applied(times[n], 0.0);
+    logged(times[n], z);
   }
 
   void run_continuous(const Vec &times, Vec q, Vec v, Vec z, double h, const RowMat &q_d,
@@ -570,7 +756,7 @@ class Realtime {
     long nz = c.nz;
     if (front.has_value()) {
       if (nq != nv) refuse("Realtime", "the compiled front end needs an arm with nq == nv");
-      set_front_end(*front, nv);
+      set_front_end(*front);
       nz += front_.state_size;
     }
     same_size(z0.size(), nz, "Realtime", "z0");
@@ -742,48 +928,11 @@ class Realtime {
     return why;
   }
 
-  void set_front_end(const FrontEndForm &f, long nv) {
-    const char *owner = "FrontEnd";
-    FrontEnd &fe = front_;
-    fe.set_model(controller_.model);
-    fe.nv = static_cast<int>(nv);
-    fe.observe = f.observe;
-    fe.predict = f.predict;
-    fe.reject = f.reject;
-    fe.anti_windup = f.anti_windup;
-    if (f.delay_periods < 0 || f.delay_periods > 1000)
-      refuse(owner, "delay_periods must be in [0, 1000], got " + std::to_string(f.delay_periods));
-    fe.delay = f.delay_periods;
-    fe.period = positive(f.period, owner, "period");
-    if (std::abs(fe.period - period_) > 1e-12 * period_)
-      refuse(owner, "the front end's period " + shown(fe.period) + " s is not the loop's " +
-                        shown(period_) + " s");
-    fe.decay = at_most(positive(f.decay, owner, "decay", true), 1.0, owner, "decay");
-    fe.average = at_most(positive(f.average, owner, "average", true), 1.0, owner, "average");
-    fe.friction_velocity = positive(f.friction_velocity, owner, "friction_velocity");
-    finite_vector(f.gains, 3, owner, "gains");
-    fe.l_q = f.gains[0];
-    fe.l_v = f.gains[1];
-    fe.l_d = f.gains[2];
-    fe.limited = f.limits.size() > 0;
-    if (fe.limited) fe.limits = finite_vector(f.limits, nv, owner, "limits");
-    fe.rated = f.rate_step.size() > 0;
-    if (fe.rated) fe.rate_step = finite_vector(f.rate_step, nv, owner, "rate_step");
-    fe.friction = f.coulomb.size() > 0;
-    if (fe.friction) {
-      fe.coulomb = finite_vector(f.coulomb, nv, owner, "coulomb");
-      fe.viscous = finite_vector(f.viscous, nv, owner, "viscous");
-    }
-    fe.damping = fe.model.damping;
-    fe.period_damping = (fe.period * fe.damping).asDiagonal();
-    fe.history = (fe.delay + 1) * fe.nv;
-    fe.state_size = 4 * fe.nv + 1 + 2 * fe.history;
-    fe.keeps = controller_.law == Law::FineMotion;
-    if (fe.keeps) {
-      front_tool_.reset(new Tool(fe.model, controller_.tool->frame));
-      fe.tool = front_tool_.get();
-      fe.surface = &controller_.surface;
-    }
+  void set_front_end(const FrontEndForm &f) {
+    configure_front_end(front_, f, controller_, front_tool_);
+    if (std::abs(front_.period - period_) > 1e-12 * period_)
+      refuse("FrontEnd", "the front end's period " + shown(front_.period) +
+                             " s is not the loop's " + shown(period_) + " s");
     has_front_ = true;
   }
 };
@@ -902,11 +1051,17 @@ NB_MODULE(_step, m) {
       .def_rw("damping", &FreePlantLaw::damping)
       .def_rw("push", &FreePlantLaw::push);
   nb::class_<Run>(m, "Run")
-      .def(nb::init<nb::handle, nb::handle, const FreePlantLaw &, const ControllerLaw &, double>())
+      .def(nb::init<nb::handle, nb::handle, const FreePlantLaw &, const ControllerLaw &, double,
+                    const std::optional<FrontEndForm> &, const std::optional<HardwareForm> &>(),
+           nb::arg("plant_model"), nb::arg("controller_model"), nb::arg("plant"), nb::arg("law"),
+           nb::arg("max_velocity"), nb::arg("front") = nb::none(),
+           nb::arg("hardware") = nb::none())
       .def_prop_ro("state_size", &Run::state_size)
       .def("step", &Run::step)
       .def("advance", &Run::advance)
-      .def("run", &Run::run);
+      .def("run", &Run::run, nb::arg("times"), nb::arg("q0"), nb::arg("v0"), nb::arg("z0"),
+           nb::arg("h"), nb::arg("substeps"), nb::arg("sampled"), nb::arg("q_d"), nb::arg("v_d"),
+           nb::arg("a_d"), nb::arg("noise") = RowMat());
   nb::class_<FrontEndForm>(m, "FrontEnd")
       .def(nb::init<>())
       .def_rw("observe", &FrontEndForm::observe)
@@ -923,6 +1078,24 @@ NB_MODULE(_step, m) {
       .def_rw("rate_step", &FrontEndForm::rate_step)
       .def_rw("coulomb", &FrontEndForm::coulomb)
       .def_rw("viscous", &FrontEndForm::viscous);
+  nb::class_<HardwareForm>(m, "Hardware")
+      .def(nb::init<>())
+      .def_rw("encoder_step", &HardwareForm::encoder_step)
+      .def_rw("position_noise", &HardwareForm::position_noise)
+      .def_rw("torque_noise", &HardwareForm::torque_noise)
+      .def_rw("rate_step", &HardwareForm::rate_step)
+      .def_rw("limits", &HardwareForm::limits)
+      .def_rw("velocity", &HardwareForm::velocity)
+      .def_rw("period", &HardwareForm::period)
+      .def_rw("filter_gain", &HardwareForm::filter_gain)
+      .def_rw("observer_alpha", &HardwareForm::observer_alpha)
+      .def_rw("observer_beta", &HardwareForm::observer_beta)
+      .def_rw("delay_periods", &HardwareForm::delay_periods)
+      .def_rw("lag", &HardwareForm::lag)
+      .def_rw("coulomb", &HardwareForm::coulomb)
+      .def_rw("viscous", &HardwareForm::viscous)
+      .def_rw("stribeck", &HardwareForm::stribeck)
+      .def_rw("stribeck_velocity", &HardwareForm::stribeck_velocity);
   nb::class_<GuardForm>(m, "Guard")
       .def(nb::init<>())
       .def_rw("limits", &GuardForm::limits)

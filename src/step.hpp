@@ -251,6 +251,58 @@ struct FrontEnd {
 // shape_command: the point of the box [low, high] closest to tau keeping a.tau (a empty: clip).
 Vec shape_command(const Vec &tau, const Vec &low, const Vec &high, const Vec *a);
 
+// ------------------------------------------------------------------ the hardware
+
+struct Plant;
+
+enum class Velocity { Exact, Difference, Filtered, Observer };
+
+// HardwareLoop (finemotion/hardware.py), operation by operation: the arm's sensing (encoder,
+// position noise, velocity estimate, delay), its actuation (torque noise, rate limit,
+// saturation, lag) and the true arm's joint friction, on an arm with nq == nv. The noises are
+// drawn in Python from the run's generator, in the order the Python loop draws them: one row
+// per control instant, the position's then the torque's.
+struct Devices {
+  int nv = 0, delay = 0;
+  double period = 0.0;
+  Vec encoder_step, position_sigma, torque_sigma, rate_step, limits;  // empty: off
+  Velocity velocity = Velocity::Exact;
+  double filter_gain = 0.0, alpha = 0.0, beta = 0.0;  // the filter's; the observer's
+  double lag = 0.0;                                   // the actuators' time constant (0: none)
+  bool friction = false, dry = false;
+  Vec coulomb, viscous, stribeck;
+  double stribeck_velocity = 0.01;
+  Model model;  // the observer's: the controller's model as given
+  Data data;
+
+  Devices() : data(model) {}
+  void set_model(const Model &m) {
+    model = m;
+    data = Data(model);
+  }
+
+  // A run of `instants` control instants with these noises (rows: instants, or none).
+  void start(long instants, const RowMat &noise);
+  // What the controller sees at this control instant, after the delay.
+  void measure(const Vec &q, const Vec &v, Vec &q_m, Vec &v_m);
+  // The torque the actuators aim at for this period, from the controller's command.
+  Vec command(const Vec &tau);
+  // The torque on the arm over the next plant step of length h (0: the last sample's).
+  Vec apply(double t, const Vec &q, const Vec &v, const Vec &target, double h, Plant &plant);
+  // What the sensing read last, before the delay.
+  Vec read_q() const { return measured_q.row(instant - 1).transpose(); }
+  Vec read_v() const { return measured_v.row(instant - 1).transpose(); }
+
+  long saturation_events = 0, rate_limit_events = 0;
+
+ private:
+  RowMat noise_, measured_q, measured_v;
+  long instant = 0, commands = 0;
+  Vec previous_, filtered_, observer_q_, observer_v_, sent_, last_, applied_;
+  bool has_previous_ = false, has_filtered_ = false, observing_ = false, has_sent_ = false;
+  bool has_last_ = false, has_applied_ = false;
+};
+
 // ------------------------------------------------------------------ the plant
 
 struct Plant {

@@ -104,7 +104,9 @@ def test_bench_json_reports_every_call_beside_pinocchio(capsys):
     assert main(["bench", "--json", "--robots", "paper_arm", "--min-time", "0.002"]) == 0
     results = json.loads(capsys.readouterr().out)
     entry = results["robots"]["paper_arm"]
-    calls = {k: v for k, v in entry.items() if isinstance(v, dict) and k != "compiled"}
+    calls = {
+        k: v for k, v in entry.items() if isinstance(v, dict) and k not in ("compiled", "hardware")
+    }
     assert set(calls) == {
         "regressor",
         "slotine_li_regressor",
@@ -134,6 +136,16 @@ def test_bench_json_reports_every_call_beside_pinocchio(capsys):
     )
     assert compiled["real_time_factor"] > 0.0
     assert compiled["continuous_real_time_factor"] > 0.0
+    # The same run through the hardware preset: its cost is the ratio of the two run times.
+    for run in (entry, compiled):
+        hardware = run["hardware"]
+        assert hardware["preset"] == "panda"
+        assert hardware["status"] in fm.STATUSES
+        if hardware["status"] == "completed":
+            ratio = run["real_time_factor"] / hardware["real_time_factor"]
+            assert hardware["cost"] == pytest.approx(ratio)
+        else:  # a run that ended early measures no cost
+            assert hardware["cost"] is None
     assert entry["continuous_real_time_factor"] > 0.0
     assert results["step_backend"].startswith("compiled: ")
 

@@ -711,3 +711,210 @@ def test_without_a_compiler_it_installs_and_runs_on_the_python_path(tmp_path):
     assert lines[-1] == "0 ['completed', 'completed', 'completed'] python"
     said = [line for line in ran.stderr.splitlines() if "Python path" in line]
     assert said == [f"finemotion: note: runs take the Python path: {lines[0][len('python: ') :]}"]
+
+
+# ---------------------------------------------------------------------- through hardware
+
+HARDWARE_TOLERANCE = 1e-12
+"""Over the first 20 control periods of a run through `Hardware`, relative to the largest
+entry of each array (and to 1 about zero): the issue's bound, for each effect. Measured:
+9.3e-14 at most (the observer's run), 3.1e-13 with the compiled step built with FMA
+contraction (tests/perturbed_arithmetic.py). The two paths round differently from the first
+step (the friction's ``exp`` and the effective inertia's inverse are numpy's against libm's
+and Eigen's: 1e-16 on the applied torque), and the loop carries that on: over 50 periods the
+differenced velocity, divided by the 1 ms period, takes it to 1.8e-13, and to 1e-10 under FMA
+contraction. Over a whole run the two paths can part further, as a run does on another
+machine's arithmetic: a difference of 1e-13 that tips an encoder's rounding changes that
+reading by one count, and the run goes on from it (the stored campaign rows, rerun, hold the
+verdicts)."""
+
+CAMPAIGN_TOLERANCE = 1e-10
+"""The same for the ten controllers of `paper_claim_realistic` through the preset's hardware.
+Measured: 2.8e-14 at most (the robust law's dead zone); 1.5e-11 with FMA contraction, already
+in the 8th period: the sampled stabilizer's boundary layer, where the quantized, predicted
+state sits, multiplies a contraction's rounding of the multiplier by its gain."""
+
+HARDWARE_FIELDS = (*RUN_FIELDS, "q_measured", "v_measured", "tau_applied")
+
+HARDWARE_CASES = {
+    "panda_preset": {"hardware.preset": "panda"},
+    "delay": {"hardware.delay_periods": 2},
+    "encoders": {"hardware.counts_per_revolution": 4096},
+    "filtered": {"hardware.velocity": "filtered", "hardware.velocity_cutoff": 50.0},
+    "difference": {"hardware.velocity": "difference"},
+    "observer": {"hardware.velocity": "observer", "hardware.velocity_cutoff": 100.0},
+    "friction": {
+        "hardware.coulomb_friction": 0.5,
+        "hardware.stribeck_friction": 0.8,
+        "hardware.viscous_friction": 0.1,
+    },
+    "limits": {"hardware.torque_limits": "urdf", "hardware.torque_rate_limit": 50.0},
+    "saturation": {"hardware.torque_limits": 2.0},
+    "noise": {"hardware.torque_noise": 0.1, "hardware.position_noise": 1e-5, "hardware.seed": 7},
+    "lag": {"hardware.actuator_lag": 2e-3},
+}
+"""Each effect of `Hardware` on the Panda's table slide at 1 kHz, and the preset's all at once."""
+
+
+def _through_hardware(scenario, kind, periods):
+    """The Python and the compiled run of ``kind`` on ``scenario`` for ``periods`` control
+    periods (``None``: the scenario's duration), through its hardware; the largest difference
+    of their arrays (scaled)."""
+    setup = build_setup(scenario)
+    values = scenario.values[""]
+    duration = values["duration"] if periods is None else periods * values["control_period"]
+    runs = []
+    for backend in ("python", "compiled"):
+        runs.append(
+            fm.simulate(
+                build_plant(scenario, setup),
+                build_controller(kind, scenario, setup),
+                duration=duration,
+                dt=values["dt"],
+                q0=setup.q0,
+                control_period=values["control_period"],
+                task=setup.task,
+                hardware=fm.studies.build_hardware(scenario),
+                backend=backend,
+            )
+        )
+    python, compiled = runs
+    assert compiled.config.pop("backend") == "compiled"
+    assert python.config.pop("backend") == "python"
+    assert python.config == compiled.config
+    assert (python.status, python.message) == (compiled.status, compiled.message)
+    assert python.hardware_events == compiled.hardware_events
+    errors = {f: _scaled_error(getattr(python, f), getattr(compiled, f)) for f in HARDWARE_FIELDS}
+    return python, errors
+
+
+@pytest.mark.numerics
+@pytest.mark.parametrize("kind", ["fine_motion", "slotine_li", "computed_torque"])
+@pytest.mark.parametrize("case", list(HARDWARE_CASES))
+def test_a_run_through_hardware_runs_the_same(case, kind):
+    scenario = load_study("panda_table_slide").scenario.with_changes(
+        {**HARDWARE_CASES[case], "control_period": 1e-3}
+    )
+    python, errors = _through_hardware(scenario, kind, periods=20)
+    assert python.status == "completed"
+    worst = max(errors, key=errors.__getitem__)
+    assert errors[worst] <= HARDWARE_TOLERANCE, (worst, errors[worst])
+    # What each case switches on acts within the periods compared.
+    events = python.hardware_events
+    if case == "limits":
+        assert events["rate_limit"] > 0
+    if case == "saturation":
+        assert events["saturation"] > 0
+    if case == "encoders":
+        step = 2 * np.pi / 4096
+        np.testing.assert_allclose(np.round(python.q_measured / step) * step, python.q_measured)
+    if case in ("filtered", "difference", "observer", "panda_preset"):
+        assert np.abs(python.v_measured - python.v).max() > 0.0
+
+
+@pytest.mark.numerics
+@pytest.mark.parametrize("condition", [450, 1050])  # the paper's arm, the Panda: the preset
+def test_every_controller_of_the_realistic_campaign_runs_the_same(condition):
+    """The ten controllers of `paper_claim_realistic`, the default one behind its front end
+    among them, through the preset's hardware with friction swept."""
+    campaign = load_study("paper_claim_realistic")
+    for name in campaign.controllers:
+        run = campaign.run(condition, name)
+        _, errors = _through_hardware(run.scenario, run.kind, periods=20)
+        worst = max(errors, key=errors.__getitem__)
+        assert errors[worst] <= CAMPAIGN_TOLERANCE, (name, worst, errors[worst])
+
+
+@pytest.mark.numerics
+@pytest.mark.parametrize(
+    ("condition", "controller", "status"),
+    [(0, "computed_torque", "diverged"), (202, "fine_motion_sampled", "indefinite_model")],
+)
+def test_a_run_through_hardware_that_ends_early_ends_the_same(condition, controller, status):
+    """Two runs of `paper_claim_realistic` that end early (computed torque diverges at 40 ms;
+    the sampled stabilizer's estimate leaves the physical set at 165 ms): the same status,
+    message and samples, what was computed before kept."""
+    run = load_study("paper_claim_realistic").run(condition, controller)
+    scenario = run.scenario
+    python, errors = _through_hardware(scenario, run.kind, periods=None)
+    assert python.status == status
+    worst = max(errors, key=errors.__getitem__)
+    assert errors[worst] <= HARDWARE_TOLERANCE, (worst, errors[worst])
+    assert np.isfinite(python.q_measured).all()
+    assert python.t[-1] < scenario.values[""]["duration"]
+
+
+def test_a_hardware_chain_that_is_not_the_shipped_one_takes_the_python_path():
+    task = task_of("paper_mirror")
+    setup = task.setup
+    controller = fm.FineMotionController(
+        setup.model, task.constraint, task.trajectory, control_period=1e-3
+    )
+    plant = fm.FreePlant(setup.true_arm)
+    hardware = fm.Hardware(counts_per_revolution=4096, delay_periods=1)
+
+    class Sharper(fm.hardware.HardwareLoop):
+        def measure(self, q, v):
+            return super().measure(q, v)
+
+    def chain(kind=fm.hardware.HardwareLoop):
+        return kind(hardware, setup.true_arm, 1e-3, model=controller.model)
+
+    assert chain().compiled() is not None
+    assert Sharper(hardware, setup.true_arm, 1e-3, model=controller.model).compiled() is None
+    swapped = chain()
+    swapped.encoder = type("Coarser", (fm.hardware.Encoder,), {})(swapped.encoder.step)
+    assert swapped.compiled() is None
+    for devices in (chain(Sharper), swapped):
+        compiled, why = _compiled.compiled_run(
+            plant, controller, integrator="rk4", hardware=devices, max_velocity=1e3
+        )
+        assert compiled is None
+        assert "the hardware has no compiled form here" in why
+    compiled, why = _compiled.compiled_run(
+        plant, controller, integrator="rk4", hardware=chain(), max_velocity=1e3
+    )
+    assert compiled is not None
+    assert why == ""
+
+
+def test_the_extension_checks_the_hardware_it_receives():
+    step = _compiled._STEP
+    setup, law, _, form, plant_form = _compiled_paper_run()
+    arm, belief = setup.true_arm.model, setup.model.model
+    devices = fm.hardware.HardwareLoop(
+        fm.Hardware(torque_noise=0.1, torque_limits=5.0, velocity="filtered", velocity_cutoff=50.0),
+        setup.true_arm,
+        1e-3,
+        model=setup.model,
+    )
+
+    def hardware_with(**changes):
+        h = devices.compiled()
+        for key, value in changes.items():
+            setattr(h, key, value)
+        return step.Run(arm, belief, plant_form, form, 1e3, None, h)
+
+    _refused(lambda: hardware_with(limits=np.ones(3)), "limits must have 2 entries")
+    _refused(lambda: hardware_with(limits=np.array([1.0, 0.0])), r"limits must be > 0")
+    _refused(lambda: hardware_with(velocity="guessed"), "velocity must be one of")
+    _refused(lambda: hardware_with(filter_gain=1.5), "filter_gain must be <= 1")
+    _refused(lambda: hardware_with(delay_periods=-1), r"delay_periods must be in \[0, 1000\]")
+    _refused(lambda: hardware_with(period=0.0), "period must be > 0")
+    _refused(lambda: hardware_with(torque_noise=np.array([0.1, np.inf])), "must be finite")
+    kernel = hardware_with()
+    s = law.trajectory.evaluate(0.0)
+    z = law.init()
+    times = np.arange(11) * 5e-4
+    desired = law.trajectory.sample(times[::2])
+    args = (times, s.q, s.v, z, 5e-4, 2, True, desired.q, desired.v, desired.a)
+    _refused(lambda: kernel.run(*args, np.zeros((6, 3))), r"the noises must hold 6 rows of 2")
+    _refused(lambda: kernel.run(*args), r"the noises must hold 6 rows of 2")
+    # A period other than the hardware's: refused before the loop.
+    slow = law.trajectory.sample(times[::4])
+    _refused(
+        lambda: kernel.run(
+            times, s.q, s.v, z, 5e-4, 4, True, slow.q, slow.v, slow.a, np.zeros((3, 2))
+        ),
+        r"the hardware's period 0.001 s is not the loop's 0.002 s",
+    )

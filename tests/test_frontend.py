@@ -268,11 +268,12 @@ def test_an_ideal_spec_adds_a_front_end_that_changes_nothing(panda_slide):
         "predict": False,
         "shape": False,
     }
-    a = fm.simulate(plant, bare, backend="python", **kwargs)
-    b = fm.simulate(plant, fronted, **kwargs)
-    assert b.config["backend"] == "python"  # the front end has no compiled form yet
-    np.testing.assert_array_equal(a.tau, b.tau)
-    np.testing.assert_array_equal(a.q, b.q)
+    for backend in ("python", "compiled"):
+        a = fm.simulate(plant, bare, backend=backend, **kwargs)
+        b = fm.simulate(plant, fronted, backend=backend, **kwargs)
+        np.testing.assert_array_equal(a.tau, b.tau)
+        np.testing.assert_array_equal(a.q, b.q)
+    assert fm.simulate(plant, fronted, **kwargs).config["backend"] == "compiled"
 
 
 def test_the_front_end_shapes_its_command_and_stops_the_adaptation_meanwhile(panda_slide):
@@ -323,6 +324,7 @@ def test_the_same_controller_object_runs_in_simulate_and_in_the_sampled_loop(pan
         control_period=1e-3,
         task=setup.task,
         hardware=hardware,
+        backend="python",  # the loop below is the Python path's, bit for bit
     )
     from finemotion.hardware import HardwareLoop
     from finemotion.loop import RunLog

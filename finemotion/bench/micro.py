@@ -14,9 +14,10 @@ import pinocchio as pin
 
 from finemotion._compiled import step_backend
 from finemotion._validation import FloatArray
-from finemotion.bench.arms import BENCH_ROBOTS, STEP_STUDIES, load_bench_robot
+from finemotion.bench.arms import BENCH_HARDWARE, BENCH_ROBOTS, STEP_STUDIES, load_bench_robot
 from finemotion.bench.timing import time_pair
 from finemotion.dynamics import slotine_li_regressor
+from finemotion.hardware import hardware_preset
 from finemotion.robot import Robot
 
 __all__ = ["format_table", "run_benchmarks"]
@@ -100,7 +101,8 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
     step is timed through the calls the tests compare with the Python step
     (``CompiledRun.step`` and ``CompiledRun.advance``, one Python call each); a whole run
     through it makes no Python call per step. On the paper arm, a 3 s run of continuous
-    control at dt = 0.25 ms is timed too.
+    control at dt = 0.25 ms is timed too. The same sampled run through the arm's hardware
+    preset (`BENCH_HARDWARE`) is timed on both paths, with its cost against the run without.
     """
     from finemotion._compiled import compiled_run
     from finemotion.simulation import simulate
@@ -134,14 +136,30 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
     step_us = control["us"] + plant_step["us"]
     floor_us = control["pinocchio_us"] + plant_step["pinocchio_us"]
 
-    def real_time_factor(backend: str, **kwargs: Any) -> float:
+    def timed(backend: str, **kwargs: Any) -> tuple[float, str]:
+        """The real-time factor of a 3 s run (the best of two), and the run's status."""
         duration = 3.0
         best = float("inf")
         for _ in range(2):
             start = time.perf_counter()
-            simulate(plant, controller, duration=duration, q0=setup.q0, backend=backend, **kwargs)
+            result = simulate(
+                plant, controller, duration=duration, q0=setup.q0, backend=backend, **kwargs
+            )
             best = min(best, time.perf_counter() - start)
-        return duration / best
+        return duration / best, result.status
+
+    def real_time_factor(backend: str, **kwargs: Any) -> float:
+        return timed(backend, **kwargs)[0]
+
+    preset, changes = BENCH_HARDWARE[name]
+    hardware = {"hardware": hardware_preset(preset, **changes)[1]}
+
+    def with_hardware(backend: str, ideal: float) -> dict[str, Any]:
+        """The run through the preset's hardware; its cost is None when it ended early (a
+        shorter run is no measure of a step's cost)."""
+        factor, status = timed(backend, **sampled, **hardware)
+        cost = ideal / factor if status == "completed" else None
+        return {"preset": preset, "status": status, "real_time_factor": factor, "cost": cost}
 
     sampled = {"dt": 1e-3, "control_period": 1e-3}
     out: dict[str, Any] = {
@@ -152,6 +170,7 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
         "step_ratio": step_us / floor_us,
         "real_time_factor": real_time_factor("python", **sampled),
     }
+    out["hardware"] = with_hardware("python", out["real_time_factor"])
     compiled, why = compiled_run(
         plant, controller, integrator="rk4", hardware=None, max_velocity=1e3
     )
@@ -181,6 +200,7 @@ def _step_benchmarks(name: str, min_time: float) -> dict[str, Any]:
         "step_ratio": compiled_us / floor_us,
         "real_time_factor": real_time_factor("compiled", **sampled),
     }
+    out["compiled"]["hardware"] = with_hardware("compiled", out["compiled"]["real_time_factor"])
     if name == "paper_arm":
         continuous = {"dt": 2.5e-4, "control_period": None}
         out["continuous_real_time_factor"] = real_time_factor("python", **continuous)
@@ -256,6 +276,16 @@ def format_table(results: dict[str, Any]) -> str:
                         f"{entry['continuous_real_time_factor']:6.1f}"
                     )
                 steps.append(line)
+                hardware = entry["hardware"]
+                cost = (
+                    f"{hardware['cost']:.2f} x the run without"
+                    if hardware["cost"] is not None
+                    else f"the run {hardware['status']} early: no cost measured"
+                )
+                steps.append(
+                    f"{robot:<10} {backend:<8} through the {hardware['preset']!r} preset's "
+                    f"hardware: real-time factor {hardware['real_time_factor']:6.1f}, {cost}"
+                )
             if "compiled_unavailable" in calls:
                 steps.append(f"{robot:<10} compiled: not run, {calls['compiled_unavailable']}")
     lines.extend(steps)
@@ -268,6 +298,8 @@ def format_table(results: dict[str, Any]) -> str:
         "designed, with the physically consistent projection, on the others); "
         "plant_step: one RK4 step of FreePlant (4 ABA calls). "
         "python: the reference implementation; compiled: finemotion._step (one Python call "
-        "per control step and per plant step here; none per step in a whole run)."
+        "per control step and per plant step here; none per step in a whole run). "
+        "through the preset's hardware: the same run through Hardware (sensing, actuation, "
+        "friction), the cost the ratio of the two run times."
     )
     return "\n".join(lines)
