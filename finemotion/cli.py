@@ -13,7 +13,14 @@ from collections.abc import Mapping, Sequence
 
 from finemotion._compiled import BACKENDS
 from finemotion._strict_json import dumps
-from finemotion.bench import REALTIME_DURATION, REALTIME_RATE, REALTIME_ROBOT, STEP_STUDIES
+from finemotion.bench import (
+    BUSY_WAIT,
+    REALTIME_DURATION,
+    REALTIME_RATE,
+    REALTIME_ROBOT,
+    STEP_STUDIES,
+)
+from finemotion.bench.process import PIN_LAST
 from finemotion.errors import ConfigError, FinemotionError
 from finemotion.plants import PLANT_NAMES
 from finemotion.robot import Robot, paper_arm
@@ -130,12 +137,11 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.realtime:
         return _bench_realtime(args)
-    given = [
-        f"--{k}" for k in ("robot", "duration", "rate", "backend") if getattr(args, k) is not None
-    ]
+    given = [k for k in REALTIME_OPTIONS if getattr(args, k) is not None]
     if given:
         raise ConfigError(
-            f"{given[0]} is an option of `finemotion bench --realtime`", name=given[0][2:]
+            f"--{given[0].replace('_', '-')} is an option of `finemotion bench --realtime`",
+            name=given[0],
         )
     if args.campaign:
         rates = campaign_throughput(samples=args.samples)
@@ -161,11 +167,28 @@ def _bench_realtime(args: argparse.Namespace) -> int:
         REALTIME_ROBOT if args.robot is None else args.robot,
         rate=REALTIME_RATE if args.rate is None else args.rate,
         duration=REALTIME_DURATION if args.duration is None else args.duration,
+        busy_wait=BUSY_WAIT if args.busy_wait is None else args.busy_wait,
+        pin=None if args.pin is None else _cpu(args.pin),
+        mlock=True if args.mlock is None else args.mlock,
+        fifo=args.fifo,
         backend="auto" if args.backend is None else args.backend,
     )
     summary = run.summary()
     print(dumps(summary, indent=2) if args.json else format_realtime_table(summary))
     return 0
+
+
+def _cpu(text: str) -> int | str | None:
+    """``--pin``'s value: a CPU's number, ``last`` or ``none``."""
+    if text.isdigit():
+        return int(text)
+    if text in (PIN_LAST, "none"):
+        return None if text == "none" else text
+    raise ConfigError(
+        f"--pin must be a CPU's number, {PIN_LAST!r} or 'none', got {text!r}",
+        name="pin",
+        value=text,
+    )
 
 
 def _print_rows(rows: list[dict[str, object]], width: int) -> None:
@@ -187,6 +210,9 @@ def _print_rows(rows: list[dict[str, object]], width: int) -> None:
             f"tracking error {tracking_text:>9}  {verdict}"
         )
 
+
+REALTIME_OPTIONS = ("robot", "duration", "rate", "backend", "busy_wait", "pin", "mlock", "fifo")
+"""The options of ``finemotion bench`` that only ``--realtime`` takes."""
 
 NONE_COMPLETED = 1
 """The exit status of ``finemotion run`` and ``campaign`` when not one run completed (every
@@ -627,6 +653,35 @@ def build_parser() -> argparse.ArgumentParser:
         choices=BACKENDS,
         default=None,
         help="--realtime: the step, compiled where built (auto, the default), python or compiled",
+    )
+    bench.add_argument(
+        "--busy-wait",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="--realtime: spin this long before each release instead of sleeping (default inf: "
+        "the whole period; 0: sleep only)",
+    )
+    bench.add_argument(
+        "--pin",
+        default=None,
+        metavar="CPU",
+        help=f"--realtime: the CPU the loop runs on, a number, {PIN_LAST} (the last one the "
+        "process may use) or none (the default)",
+    )
+    bench.add_argument(
+        "--mlock",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="--realtime: lock the process's memory in RAM during the loop (default: on)",
+    )
+    bench.add_argument(
+        "--fifo",
+        type=int,
+        default=None,
+        metavar="PRIORITY",
+        help="--realtime: run the loop under SCHED_FIFO at this priority, 1 to 99, with "
+        "--busy-wait 0.0002 or less than half the period (default: off, the time-sharing class)",
     )
     bench.set_defaults(run=_bench)
     return parser

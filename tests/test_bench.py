@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,6 +19,8 @@ from helpers import assert_bitwise_replay
 
 import finemotion as fm
 from finemotion.bench import RealtimeRun, format_realtime_table, realtime_loop
+from finemotion.bench.process import ProcessSettings, process_settings, realtime_process
+from finemotion.bench.ticked import TickedControl
 from finemotion.cli import main
 from finemotion.controllers import FineMotionController
 from finemotion.errors import (
@@ -25,6 +29,7 @@ from finemotion.errors import (
     SimulationDivergedError,
     SingularConstraintError,
 )
+from finemotion.simulation import _ended_by
 from finemotion.studies import build_controller, build_plant, build_setup, load_study
 
 RATE = 1000.0
@@ -109,8 +114,31 @@ def test_collections_and_allocations_are_reported(run):
     assert run.gc_frozen
     allocation = run.allocation
     assert allocation["steps"] == 20
-    assert 0.0 < allocation["control_peak_bytes"] <= allocation["control_peak_bytes_max"]
+    # The compiled tick on its own buffers: not one byte, at any of the replayed periods.
+    assert allocation["control_peak_bytes"] == allocation["control_peak_bytes_max"] == 0.0
     assert allocation["plant_peak_bytes"] > 0.0
+    assert "control step peak 0 B (median; max 0 B)" in format_realtime_table(run.summary())
+
+
+def test_the_same_measure_sees_what_the_python_step_allocates():
+    run = realtime_loop("panda", rate=RATE, duration=0.02, allocation_steps=10, backend="python")
+    allocation = run.allocation
+    assert allocation["steps"] == 10
+    # Its command's arrays alone: six of them, the 7-vectors at 56 B of data each.
+    assert allocation["control_peak_bytes"] >= 6 * 7 * 8
+
+
+def test_the_process_settings_are_applied_and_noted(run):
+    assert run.busy_wait == math.inf
+    assert run.summary()["busy_wait_s"] == "period"
+    process = run.summary()["process"]
+    assert set(process) == {"cpu", "mlock", "scheduler"}
+    assert run.result.config["realtime"]["process"] == process
+    assert process["scheduler"] == "SCHED_OTHER"
+    assert process["mlock"] == "locked" or process["mlock"].startswith(("refused: ", "not "))
+    assert process["cpu"] == "not pinned"
+    table = format_realtime_table(run.summary())
+    assert "the loop spins the whole period before each release" in table
 
 
 def test_the_tool_stays_in_the_band(run):
@@ -212,6 +240,12 @@ def test_command_prints_the_table_and_the_json(capsys):
         (["--duration", "0.0015"], "a whole number of periods >= 1"),
         (["--duration", "1e4"], "exceeds the bound"),
         (["--robot", "kuka"], "robot must be one of paper_arm, ur5, panda"),
+        (["--busy-wait", "-1"], "busy_wait must be a number of seconds >= 0"),
+        (["--busy-wait", "nan"], "busy_wait must be a number of seconds >= 0"),
+        (["--pin", "4096"], "pin must be a CPU this process may run on"),
+        (["--pin", "first"], "--pin must be a CPU's number, 'last' or 'none', got 'first'"),
+        (["--fifo", "0"], "fifo must be a SCHED_FIFO priority from 1 to 99"),
+        (["--fifo", "10"], "fifo needs a busy_wait of at most 0.5 of the period (0.0005 s)"),
         (["--campaign"], "--realtime and --campaign are different benchmarks"),
         (["--robots", "ur5"], "--realtime and --robots are different benchmarks"),
     ],
@@ -225,10 +259,26 @@ def test_command_refuses_bad_values_before_any_work(monkeypatch, capsys, argv, m
     assert message in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("option", [["--robot", "panda"], ["--duration", "3"], ["--rate", "500"]])
+@pytest.mark.parametrize(
+    "option",
+    [
+        ["--robot", "panda"],
+        ["--duration", "3"],
+        ["--rate", "500"],
+        ["--busy-wait", "0"],
+        ["--pin", "0"],
+        ["--mlock"],
+        ["--fifo", "1"],
+    ],
+)
 def test_realtime_options_need_realtime(capsys, option):
     assert main(["bench", *option]) == 2
     assert f"{option[0]} is an option of `finemotion bench --realtime`" in capsys.readouterr().err
+
+
+def test_no_mlock_needs_realtime_too(capsys):
+    assert main(["bench", "--no-mlock"]) == 2
+    assert "--mlock is an option of `finemotion bench --realtime`" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -241,6 +291,19 @@ def test_realtime_options_need_realtime(capsys, option):
         ({"duration": 0.0004}, "duration"),
         ({"rate": 5e-4, "duration": 2000.0}, "duration"),  # 4e6 plant steps in one period
         ({"busy_wait": -1e-4}, "busy_wait"),
+        ({"busy_wait": math.nan}, "busy_wait"),
+        ({"busy_wait": "long"}, "busy_wait"),
+        ({"busy_wait": True}, "busy_wait"),
+        ({"pin": 4096}, "pin"),
+        ({"pin": -1}, "pin"),
+        ({"pin": "first"}, "pin"),
+        ({"pin": True}, "pin"),
+        ({"mlock": "yes"}, "mlock"),
+        ({"fifo": 0}, "fifo"),
+        ({"fifo": 100}, "fifo"),
+        ({"fifo": 1.5}, "fifo"),
+        ({"fifo": 10}, "busy_wait"),  # spinning the whole period
+        ({"fifo": 10, "busy_wait": 6e-4}, "busy_wait"),
         ({"allocation_steps": -1}, "allocation_steps"),
         ({"allocation_steps": 1.5}, "allocation_steps"),
         ({"allocation_steps": True}, "allocation_steps"),
@@ -250,3 +313,107 @@ def test_realtime_loop_errors(options, name):
     with pytest.raises(ConfigError) as caught:
         realtime_loop(**{"duration": DURATION, **options})
     assert caught.value.name == name
+
+
+def test_a_loop_that_sleeps_unlocked_keeps_its_books():
+    run = realtime_loop("panda", rate=RATE, duration=0.05, busy_wait=0.0, mlock=False)
+    assert run.periods == 50
+    assert run.busy_wait == 0.0
+    assert run.process == {"cpu": "not pinned", "mlock": "off", "scheduler": "SCHED_OTHER"}
+    assert run.allocation["control_peak_bytes_max"] == 0.0
+    assert np.all(run.start >= run.release)
+    assert run.result.status == "completed"
+    assert "the loop spins the last 0 ms before each release" in format_realtime_table(
+        run.summary()
+    )
+
+
+def _locked_kb() -> int:
+    """The process's locked memory [kB] (``VmLck`` in ``/proc/self/status``)."""
+    with open("/proc/self/status") as status:
+        line = next(line for line in status if line.startswith("VmLck:"))
+    return int(line.split()[1])
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no CPU affinity here")
+def test_the_process_settings_are_undone_even_on_error():
+    before = os.sched_getaffinity(0)
+    locked = _locked_kb()
+    cpu = max(before)
+    settings = process_settings(pin=cpu, mlock=True, fifo=None)
+    assert settings == ProcessSettings(cpu=cpu, mlock=True, fifo=None)
+    seen = {}
+
+    def inside() -> None:
+        with realtime_process(settings) as notes:
+            seen.update(notes, affinity=os.sched_getaffinity(0), locked=_locked_kb())
+            raise RuntimeError("inside")
+
+    with pytest.raises(RuntimeError, match="inside"):
+        inside()
+    assert seen["affinity"] == {cpu}
+    assert seen["cpu"] == str(cpu)
+    if seen["mlock"] == "locked":
+        assert seen["locked"] > locked
+    else:
+        assert re.fullmatch(r"refused: E[A-Z]+ \(.+\)", seen["mlock"])
+    assert os.sched_getaffinity(0) == before
+    assert _locked_kb() == locked
+
+
+def test_a_fifo_class_is_undone_even_on_error():
+    before = os.sched_getscheduler(0), os.sched_getparam(0)
+    settings = process_settings(pin=None, mlock=False, fifo=1)
+    seen = {}
+
+    def inside() -> None:
+        with realtime_process(settings) as notes:
+            seen.update(notes, policy=os.sched_getscheduler(0))
+            raise RuntimeError("inside")
+
+    with pytest.raises(RuntimeError, match="inside"):
+        inside()
+    if seen["scheduler"] == "SCHED_FIFO 1":
+        assert seen["policy"] == os.SCHED_FIFO
+    else:  # the system refused it: said, and nothing changed
+        assert re.fullmatch(r"SCHED_FIFO refused: E[A-Z]+ \(.+\)", seen["scheduler"])
+    assert (os.sched_getscheduler(0), os.sched_getparam(0)) == before
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no CPU affinity here")
+def test_a_loop_that_fails_leaves_the_process_as_it_was(monkeypatch):
+    before = os.sched_getaffinity(0)
+    locked = _locked_kb()
+
+    def failing(*args, **kwargs):
+        assert os.sched_getaffinity(0) == {max(before)}
+        raise RuntimeError("not a finemotion error")
+
+    monkeypatch.setattr("finemotion.bench.realtime.run_ticked", failing)
+    with pytest.raises(RuntimeError, match="not a finemotion error"):
+        realtime_loop("panda", rate=RATE, duration=0.01, pin="last", backend="compiled")
+    assert os.sched_getaffinity(0) == before
+    assert _locked_kb() == locked
+
+
+@pytest.mark.parametrize(
+    ("code", "law_error", "error", "words"),
+    [
+        (6, "singular", SingularConstraintError, "J2 is near singular"),
+        (6, "indefinite", IndefiniteModelError, "not positive definite at t = 0.25 s"),
+        (6, "surface", SimulationDivergedError, "the law stopped (surface)"),
+        (1, "", SimulationDivergedError, "non-finite state"),
+        (2, "", SimulationDivergedError, "non-finite torque"),
+        (7, "", SimulationDivergedError, "past the last tick"),
+    ],
+)
+def test_a_tick_that_stops_is_the_error_the_python_step_raises(run, code, law_error, error, words):
+    control = TickedControl.__new__(TickedControl)
+    scenario = load_study(run.scenario).scenario
+    setup = build_setup(scenario)
+    control.controller = build_controller("fine_motion", scenario, setup)
+    control.realtime = SimpleNamespace(stop_value=1e9, law_error=law_error)
+    found = control.stopped(code, 0.25, setup.q0)
+    assert isinstance(found, error)
+    assert words in str(found)
+    assert _ended_by(found)[0] != "completed"

@@ -13,6 +13,7 @@ to itself (``paced``: its loops run against the wall clock).
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -43,6 +44,31 @@ def sim():
     with franka_sim() as running:
         yield running
         assert running.off_loopback() == []
+
+
+@pytest.fixture(autouse=True)
+def scheduling_restored():
+    """libfranka raises the thread that connects to SCHED_FIFO at the highest priority; the
+    driver gives it back its own when it closes. Left raised, every process the test
+    process started afterwards (a browser in a later test) would run real-time, and one that
+    spins would starve the machine (a renderer held both CPUs for 20 minutes)."""
+    before = os.sched_getscheduler(0), os.sched_getparam(0)
+    yield
+    assert (os.sched_getscheduler(0), os.sched_getparam(0)) == before
+
+
+def test_the_driver_gives_the_thread_its_scheduling_back(sim):
+    before = os.sched_getscheduler(0), os.sched_getparam(0)
+    driver = FrankaDriver(sim.host)
+    try:
+        driver.connect()
+        raised = os.sched_getscheduler(0), os.sched_getparam(0)
+    finally:
+        driver.close()
+    # Raised while connected where the system lets libfranka (root, or CAP_SYS_NICE), and in
+    # any case back afterwards.
+    assert raised == before or raised[0] == os.SCHED_FIFO
+    assert (os.sched_getscheduler(0), os.sched_getparam(0)) == before
 
 
 def _hold(driver: FrankaDriver, ticks: int, *, stall_at: int | None = None, stall: float = 0.0):

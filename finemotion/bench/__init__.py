@@ -9,8 +9,9 @@ micro-benchmarks ([`run_benchmarks`][finemotion.bench.run_benchmarks]); ``finemo
 p99 and max, overruns, garbage collections and allocations of a 1 kHz loop.
 
 One module per benchmark: ``micro`` (the call and step tables), ``campaign``, ``realtime``;
-``arms`` names the arms and their scenarios, ``timing`` times a call. None imports another
-but ``arms`` and ``timing``.
+``arms`` names the arms and their scenarios, ``timing`` times a call; ``realtime`` runs on
+``ticked`` (the compiled step without allocation), ``process`` (the CPU, the memory lock,
+the scheduler) and ``allocations`` (what a step allocates). None imports another but these.
 """
 
 from finemotion.bench.arms import BENCH_ROBOTS, STEP_STUDIES, load_bench_robot
@@ -19,6 +20,7 @@ from finemotion.bench.micro import format_table, run_benchmarks
 from finemotion.bench.realtime import (
     ALLOCATION_STEPS,
     BUSY_WAIT,
+    FIFO_SPIN,
     REALTIME_DURATION,
     REALTIME_RATE,
     REALTIME_ROBOT,
@@ -32,6 +34,7 @@ __all__ = [
     "ALLOCATION_STEPS",
     "BENCH_ROBOTS",
     "BUSY_WAIT",
+    "FIFO_SPIN",
     "REALTIME_DURATION",
     "REALTIME_RATE",
     "REALTIME_ROBOT",

@@ -1,17 +1,21 @@
 """The fine-motion controller run against the wall clock, as a real controller would.
 
 [`realtime_loop`][finemotion.bench.realtime_loop] runs the sampled loop of
-[`finemotion.loop`][finemotion.loop] with a [`WallClock`][finemotion.loop.WallClock]: step
+[`finemotion.loop`][finemotion.loop] with a [`WallClock`][finemotion.loop.WallClock] (on the
+compiled step, its allocation-free form: [`finemotion.bench.ticked`][finemotion.bench.ticked]),
+spinning to each release, its memory locked
+([`finemotion.bench.process`][finemotion.bench.process]): step
 times at p50, p99 and max, overruns, garbage collections and allocations of a 1 kHz loop.
 """
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 import platform
 import time
-import tracemalloc
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -20,9 +24,12 @@ import pinocchio as pin
 
 from finemotion import _validation as check
 from finemotion._validation import FloatArray
+from finemotion.bench.allocations import step_allocations, tick_allocations
 from finemotion.bench.arms import STEP_STUDIES
+from finemotion.bench.process import process_settings, realtime_process
+from finemotion.bench.ticked import Advance, TickedControl, TickedRows, run_ticked
 from finemotion.errors import ConfigError, FinemotionError
-from finemotion.loop import Arm, ControlStep, KernelArm, RunLog, WallClock, kernel_step, run_sampled
+from finemotion.loop import RunLog, WallClock, run_sampled
 
 if TYPE_CHECKING:
     from finemotion.controllers.controller import Controller
@@ -32,6 +39,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ALLOCATION_STEPS",
     "BUSY_WAIT",
+    "FIFO_SPIN",
     "REALTIME_DURATION",
     "REALTIME_RATE",
     "REALTIME_ROBOT",
@@ -46,8 +54,11 @@ REALTIME_RATE = 1000.0
 """Its default control rate [Hz]."""
 REALTIME_DURATION = 10.0
 """Its default length of wall-clock time [s]."""
-BUSY_WAIT = 2e-4
-"""The last stretch before each release that the loop spins instead of sleeping [s]."""
+BUSY_WAIT = math.inf
+"""The last stretch before each release that the loop spins instead of sleeping [s]: all of
+it (a thread that sleeps wakes on cold caches; ``docs/real_hardware.md`` has the numbers)."""
+FIFO_SPIN = 0.5
+"""Under ``SCHED_FIFO`` the loop may spin at most this share of the period."""
 ALLOCATION_STEPS = 100
 """Periods replayed under ``tracemalloc`` to measure what a step allocates."""
 MAX_VELOCITY = 1e3
@@ -86,6 +97,9 @@ class RealtimeRun:
         scenario: the shipped scenario whose task ran.
         rate: the control rate [Hz]; the period is ``1 / rate``.
         plant_steps: RK4 steps of the plant per period.
+        busy_wait: how long before each release the loop spun [s] (``inf``: all the time).
+        process: what the loop ran under, in words: ``cpu``, ``mlock``, ``scheduler``
+            ([`realtime_process`][finemotion.bench.process.realtime_process]).
         release: when each period's work was due to start, ``k / rate``, shape (N,) [s].
         start: when it started (after the wait), (N,) [s].
         control_end: when the controller's step and its state update were done, (N,) [s].
@@ -111,6 +125,8 @@ class RealtimeRun:
     scenario: str
     rate: float
     plant_steps: int
+    busy_wait: float
+    process: dict[str, str]
     release: FloatArray
     start: FloatArray
     control_end: FloatArray
@@ -179,6 +195,8 @@ class RealtimeRun:
             "duration_s": self.periods * self.period,
             "periods": self.periods,
             "plant_steps_per_period": self.plant_steps,
+            "busy_wait_s": self.busy_wait if math.isfinite(self.busy_wait) else "period",
+            "process": dict(self.process),
             "control_us": _spread(self.control_us()),
             "work_us": _spread(self.work_us()),
             "wake_latency_us": _spread(self.wake_latency_us()),
@@ -241,6 +259,9 @@ def realtime_loop(
     rate: float = REALTIME_RATE,
     duration: float = REALTIME_DURATION,
     busy_wait: float = BUSY_WAIT,
+    pin: int | str | None = None,
+    mlock: bool = True,
+    fifo: int | None = None,
     freeze_gc: bool = True,
     allocation_steps: int = ALLOCATION_STEPS,
     backend: str = "auto",
@@ -254,29 +275,44 @@ def realtime_loop(
     keeps its shipped length: a run longer than the scenario moves along it slower.
 
     Each period ``k`` is released at ``k / rate`` seconds after the loop's start (the
-    loop sleeps, then spins the last ``busy_wait`` seconds). Its work is what
-    [`simulate`][finemotion.simulate] does in one sampling period, with the same calls on
-    the same values: the controller's step on the plant's state, ``z`` one Euler step
-    ahead, then the plant's steps under the held torque. The logging writes into arrays
-    made before the loop; the [`SimulationResult`][finemotion.SimulationResult] is built
-    after it. A period overruns when its work ends after ``(k + 1) / rate``; a late
-    period does not shift the later releases.
+    loop sleeps, then spins the last ``busy_wait`` seconds; by default it spins the whole
+    period). Its work is what [`simulate`][finemotion.simulate] does in one sampling period,
+    with the same calls on the same values: the controller's step on the plant's state,
+    ``z`` one Euler step ahead, then the plant's steps under the held torque. The compiled
+    control step is the extension's real-time step
+    ([`TickedControl`][finemotion.bench.ticked.TickedControl]): the plant's state copied into
+    its buffers, one call, the command a view of its output, nothing allocated. The logging
+    writes into arrays made before the loop; the
+    [`SimulationResult`][finemotion.SimulationResult] is built after it. A period overruns
+    when its work ends after ``(k + 1) / rate``; a late period does not shift the later
+    releases.
 
-    Garbage collections during the loop are counted per generation and timed
-    (``gc.callbacks``); with ``freeze_gc`` the loop starts after a full collection and
-    ``gc.freeze()``, as a real-time process would. What a step allocates is measured
-    afterwards under ``tracemalloc`` (too slow to leave on) by replaying
+    For the loop, and only for it, the process's memory is locked in RAM and, if asked, the
+    thread is pinned to one CPU and runs under ``SCHED_FIFO``
+    ([`realtime_process`][finemotion.bench.process.realtime_process]); what the system
+    refuses is noted in the summary. Garbage collections during the loop are counted per
+    generation and timed (``gc.callbacks``); with ``freeze_gc`` the loop starts after a full
+    collection and ``gc.freeze()``, as a real-time process would. What a step allocates is
+    measured afterwards under ``tracemalloc`` (too slow to leave on) by replaying
     ``allocation_steps`` periods from the logged states.
 
     Args:
         robot: one of [`BENCH_ROBOTS`][finemotion.bench.BENCH_ROBOTS].
         rate: the control rate [Hz], > 0.
         duration: the run's wall-clock length [s], > 0, a whole number of periods.
-        busy_wait: how long before each release the loop stops sleeping and spins [s].
+        busy_wait: how long before each release the loop stops sleeping and spins [s], >= 0
+            (``inf``, the default, or a period or more: it never sleeps).
+        pin: the CPU the loop's thread runs on: one the process may run on, ``"last"`` (the
+            last of them) or ``None`` (the default: not pinned; on a loaded machine a pinned
+            thread waits for its CPU where an unpinned one moves to the idle one).
+        mlock: lock the process's memory (``mlockall``) during the loop.
+        fifo: run the loop's thread under ``SCHED_FIFO`` at this priority (1 to 99 on Linux),
+            or ``None`` (the default time-sharing class); with a ``busy_wait`` of at most
+            `FIFO_SPIN` of the period, as the kernel throttles a real-time thread that spins.
         freeze_gc: collect and freeze the objects made before the loop.
         allocation_steps: periods replayed under ``tracemalloc`` (0: none).
-        backend: the step: ``"compiled"`` (``finemotion._step``, one call for the control
-            step and one per plant step, each on the same values as the Python ones),
+        backend: the step: ``"compiled"`` (``finemotion._step``: the real-time step for the
+            controller, one call per plant step, each on the same values as the Python ones),
             ``"python"`` (the reference), or ``"auto"``: compiled when it is built.
 
     Returns:
@@ -285,10 +321,22 @@ def realtime_loop(
     Raises:
         ConfigError: an unknown robot, a non-positive or non-finite rate or duration, a
             duration that is not a whole number of periods, more than
-            [`MAX_STEPS`][finemotion.MAX_STEPS] plant steps; raised before anything is built.
+            [`MAX_STEPS`][finemotion.MAX_STEPS] plant steps, a negative busy wait, a CPU the
+            process may not run on, a priority out of range or a priority with a busy wait
+            beyond `FIFO_SPIN` of the period; raised before anything is built.
     """
     period, periods = _check_realtime(robot, rate, duration)
-    busy_wait = check.positive(busy_wait, "busy_wait", allow_zero=True)
+    busy_wait = _check_busy_wait(busy_wait)
+    settings = process_settings(pin=pin, mlock=mlock, fifo=fifo)
+    if fifo is not None and busy_wait > FIFO_SPIN * period:
+        raise ConfigError(
+            f"fifo needs a busy_wait of at most {FIFO_SPIN:g} of the period "
+            f"({FIFO_SPIN * period:g} s), got {busy_wait:g} s: the kernel throttles a SCHED_FIFO "
+            "thread that keeps its CPU (sched_rt_runtime_us, 50 ms of each second); give "
+            "busy_wait=2e-4",
+            name="busy_wait",
+            value=busy_wait,
+        )
     if isinstance(allocation_steps, bool) or not isinstance(allocation_steps, int):
         raise ConfigError(
             f"allocation_steps must be an integer >= 0, got {allocation_steps!r}",
@@ -301,6 +349,7 @@ def realtime_loop(
             name="allocation_steps",
             value=allocation_steps,
         )
+    from finemotion._compiled import choose_backend
     from finemotion.simulation import MAX_STEPS, _check_step, _ended_by, _measure
     from finemotion.studies import build_controller, build_plant, build_setup, load_study
 
@@ -334,42 +383,31 @@ def realtime_loop(
     plant = build_plant(scenario, setup)
     _check_step(controller, plant, dt, period, "rk4")
     times = np.arange(periods * substeps + 1) * dt
-    step, arm, used = _realtime_parts(controller, plant, times[::substeps], backend)
+    compiled = choose_backend(
+        backend, plant, controller, integrator="rk4", hardware=None, max_velocity=MAX_VELOCITY
+    )
     q = plant.robot.as_configuration(setup.q0, "q0")
     v = np.zeros(plant.robot.nv)
-    z = controller.init()
-    # Warm-up, outside the clock: the step is a function of (t, q, v, z), so its output
-    # is discarded; what it leaves is warm caches.
-    warm, _ = step(float(times[0]), q, v, z)
-    arm.advance(float(times[0]), q, v, warm.tau, dt)
-    log = RunLog(controller, plant, times.size, hardware=False)
     clock = WallClock(periods, period, busy_wait)
     collections = _Collections()
     status, message = "completed", ""
-    if freeze_gc:
-        gc.collect()
-        gc.freeze()
-    gc.callbacks.append(collections)
-    try:
-        run_sampled(
-            times,
-            q,
-            v,
-            z,
-            h=dt,
-            substeps=substeps,
-            step=step,
-            arm=arm,
-            log=log,
-            max_velocity=MAX_VELOCITY,
-            clock=clock,
-        )
-    except (FinemotionError, np.linalg.LinAlgError) as e:
-        status, message = _ended_by(e)
-    finally:
-        gc.callbacks.remove(collections)
+    with realtime_process(settings) as process:
+        if compiled is None:
+            paced = _python_loop(controller, plant, times, substeps, q, v, clock)
+        else:
+            paced = _ticked_loop(controller, compiled.kernel.advance, times, substeps, q, v, clock)
         if freeze_gc:
-            gc.unfreeze()
+            gc.collect()
+            gc.freeze()
+        gc.callbacks.append(collections)
+        try:
+            paced.run()
+        except (FinemotionError, np.linalg.LinAlgError) as e:
+            status, message = _ended_by(e)
+        finally:
+            gc.callbacks.remove(collections)
+            if freeze_gc:
+                gc.unfreeze()
     done = clock.done
     config = {
         "plant": plant.describe(),
@@ -382,16 +420,24 @@ def realtime_loop(
         "q0": setup.q0.tolist(),
         "v0": None,
         "task": repr(setup.task),
-        "realtime": {"rate": float(rate), "busy_wait": busy_wait, "freeze_gc": freeze_gc},
-        "backend": used,
+        "realtime": {
+            "rate": float(rate),
+            "busy_wait": busy_wait,
+            "freeze_gc": freeze_gc,
+            "process": dict(process),
+        },
+        "backend": "python" if compiled is None else "compiled",
     }
-    result = _measure(log.stack(), plant, controller, setup.task, status, message, config)
-    allocation = _allocations(step, arm, times, log, substeps, min(allocation_steps, done))
+    logs = paced.stack()
+    result = _measure(logs, plant, controller, setup.task, status, message, config)
+    allocation = paced.allocations(logs, min(allocation_steps, done))
     return RealtimeRun(
         robot=robot,
         scenario=study.name,
         rate=float(rate),
         plant_steps=substeps,
+        busy_wait=busy_wait,
+        process=dict(process),
         release=clock.release[:done],
         start=clock.start[:done],
         control_end=clock.control_end[:done],
@@ -407,73 +453,120 @@ def realtime_loop(
     )
 
 
-def _realtime_parts(
-    controller: Controller, plant: Plant, instants: FloatArray, backend: str
-) -> tuple[ControlStep, Arm, str]:
-    """The control step and the plant step the paced loop calls, and which backend they are.
-
-    The compiled ones take the same values and give the same results as
-    ``controller.step`` and ``plant.advance`` (tests/test_compiled.py holds them equal).
-    """
-    from finemotion._compiled import choose_backend
-
-    compiled = choose_backend(
-        backend, plant, controller, integrator="rk4", hardware=None, max_velocity=MAX_VELOCITY
-    )
-    if compiled is None:
-        controller.prepare(instants)
-        return controller.step, plant, "python"
-    kernel = compiled.kernel
-    return kernel_step(kernel, controller, instants), KernelArm(kernel, plant), "compiled"
+def _check_busy_wait(busy_wait: float) -> float:
+    """``busy_wait`` as a float >= 0 (``inf`` allowed), or a ConfigError naming the range."""
+    value = math.nan
+    if not isinstance(busy_wait, bool):
+        with contextlib.suppress(TypeError, ValueError):
+            value = float(busy_wait)
+    if not value >= 0.0:
+        raise ConfigError(
+            f"busy_wait must be a number of seconds >= 0 (inf: spin the whole period), got "
+            f"{busy_wait!r}",
+            name="busy_wait",
+            value=busy_wait,
+        )
+    return value
 
 
-def _allocations(
-    step: ControlStep, arm: Arm, times: FloatArray, log: RunLog, substeps: int, steps: int
-) -> dict[str, float]:
-    """Bytes the controller's step and the period's plant steps allocate, under
-    ``tracemalloc``, replaying the first ``steps`` periods from the logged states."""
-    if steps == 0:
-        return {
-            "steps": 0,
-            "control_peak_bytes": math.nan,
-            "control_peak_bytes_max": math.nan,
-            "plant_peak_bytes": math.nan,
-        }
-    stamps = times.tolist()
-    dt = stamps[1]
-    held = substeps * dt
-    control = np.empty(steps)
-    plant_peak = np.empty(steps)
-    traced = tracemalloc.get_traced_memory
-    already = tracemalloc.is_tracing()  # a caller's tracing (python -X tracemalloc) stays on
-    if not already:
-        tracemalloc.start()
-    try:
-        for k in range(steps):
-            i = k * substeps
-            q, v, z = log.q[i], log.v[i], log.z[i]  # z at the sampling instant
-            tracemalloc.reset_peak()
-            before = traced()[0]
-            command, z_dot = step(stamps[i], q, v, z)
-            z_next = z + held * z_dot
-            control[k] = traced()[1] - before
-            tau = command.tau
-            del command, z_dot, z_next
-            tracemalloc.reset_peak()
-            before = traced()[0]
-            for j in range(substeps):
-                stepped = arm.advance(stamps[i + j], q, v, tau, dt)
-                q, v = stepped.q, stepped.v
-            plant_peak[k] = traced()[1] - before
-    finally:
-        if not already:
-            tracemalloc.stop()
-    return {
-        "steps": steps,
-        "control_peak_bytes": float(np.median(control)),
-        "control_peak_bytes_max": float(control.max()),
-        "plant_peak_bytes": float(np.median(plant_peak)),
-    }
+@dataclass
+class _Paced:
+    """One backend's paced loop: ``run`` it, then ``stack`` its rows and measure its
+    ``allocations``."""
+
+    run: Callable[[], None]
+    stack: Callable[[], dict[str, FloatArray]]
+    allocations: Callable[[dict[str, FloatArray], int], dict[str, float]]
+
+
+def _python_loop(
+    controller: Controller,
+    plant: Plant,
+    times: FloatArray,
+    substeps: int,
+    q: FloatArray,
+    v: FloatArray,
+    clock: WallClock,
+) -> _Paced:
+    """The reference: [`run_sampled`][finemotion.loop.run_sampled] on ``controller.step``
+    and ``plant.advance``, warmed up."""
+    controller.prepare(times[::substeps])
+    dt = float(times[1])
+    z = controller.init()
+    # Warm-up, outside the clock: the step is a function of (t, q, v, z), so its output
+    # is discarded; what it leaves is warm caches.
+    warm, _ = controller.step(float(times[0]), q, v, z)
+    plant.advance(float(times[0]), q, v, warm.tau, dt)
+    log = RunLog(controller, plant, times.size, hardware=False)
+
+    def run() -> None:
+        run_sampled(
+            times,
+            q,
+            v,
+            z,
+            h=dt,
+            substeps=substeps,
+            step=controller.step,
+            arm=plant,
+            log=log,
+            max_velocity=MAX_VELOCITY,
+            clock=clock,
+        )
+
+    def allocations(logs: dict[str, FloatArray], steps: int) -> dict[str, float]:
+        return step_allocations(controller.step, plant, times, logs, substeps, steps)
+
+    return _Paced(run, log.stack, allocations)
+
+
+def _ticked_loop(
+    controller: Controller,
+    advance: Advance,
+    times: FloatArray,
+    substeps: int,
+    q: FloatArray,
+    v: FloatArray,
+    clock: WallClock,
+) -> _Paced:
+    """The compiled loop: [`run_ticked`][finemotion.bench.ticked.run_ticked] on the
+    extension's real-time step and the compiled plant step, warmed up."""
+    from finemotion._extension import STEP
+
+    instants = times[::substeps]
+    dt = float(times[1])
+    held = substeps * dt  # simulate's Euler step of z
+    control = TickedControl(STEP, controller, instants, held)
+    # Warm-up, outside the clock, on a step of its own (a tick moves the step on).
+    warm = TickedControl(STEP, controller, instants[:1], held)
+    np.copyto(warm.q_in, q)
+    np.copyto(warm.v_in, v)
+    warm.realtime.tick()
+    advance(float(times[0]), q, v, warm.command, dt)
+    rows = TickedRows(times, q.size, v.size)
+
+    def run() -> None:
+        run_ticked(
+            control,
+            q,
+            v,
+            substeps=substeps,
+            h=dt,
+            advance=advance,
+            rows=rows,
+            max_velocity=MAX_VELOCITY,
+            clock=clock,
+        )
+
+    def stack() -> dict[str, FloatArray]:
+        return rows.stack(control, substeps, 0)
+
+    def allocations(logs: dict[str, FloatArray], steps: int) -> dict[str, float]:
+        replay = TickedControl(STEP, controller, instants[: max(steps, 1)], held)
+        warm = TickedControl(STEP, controller, instants[:1], held)
+        return tick_allocations(replay, warm, advance, times, logs, substeps, steps)
+
+    return _Paced(run, stack, allocations)
 
 
 def format_realtime_table(summary: dict[str, Any]) -> str:
@@ -503,6 +596,14 @@ def format_realtime_table(summary: dict[str, Any]) -> str:
         f"overruns {summary['overruns']} of {summary['periods']} periods (work ended after the "
         f"deadline), missed {summary['missed']} (work started after it)"
     )
+    process = summary["process"]
+    busy = summary["busy_wait_s"]
+    waits = "spins the whole period" if busy == "period" else f"spins the last {1e3 * busy:g} ms"
+    cpu = process["cpu"]
+    lines.append(
+        f"process: {'CPU ' + cpu if cpu.isdigit() else cpu}, memory {process['mlock']} "
+        f"(mlockall), scheduler {process['scheduler']}; the loop {waits} before each release"
+    )
     lines.append(
         f"garbage collections {counts[0]}/{counts[1]}/{counts[2]} (generation 0/1/2), "
         f"{gc_stats['time_ms']:.3f} ms in all, longest {gc_stats['longest_us']:.1f} us"
@@ -511,9 +612,9 @@ def format_realtime_table(summary: dict[str, Any]) -> str:
     if allocation["steps"]:
         lines.append(
             f"allocation (tracemalloc, {allocation['steps']} periods replayed): control step "
-            f"peak {allocation['control_peak_bytes'] / 1e3:.1f} kB (median; max "
-            f"{allocation['control_peak_bytes_max'] / 1e3:.1f} kB), plant steps "
-            f"{allocation['plant_peak_bytes'] / 1e3:.1f} kB"
+            f"peak {allocation['control_peak_bytes']:.0f} B (median; max "
+            f"{allocation['control_peak_bytes_max']:.0f} B), plant steps "
+            f"{allocation['plant_peak_bytes']:.0f} B"
         )
     verdict = "success" if outcome["success"] else f"FAIL ({outcome['reason']})"
     band = "-" if outcome["band_error_m"] is None else f"{1e3 * outcome['band_error_m']:.3g} mm"

@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import math
+import os
 import re
 from typing import TYPE_CHECKING, Any
 
@@ -113,6 +114,7 @@ class FrankaDriver:
         self._lib = _library()
         self._robot: Any = None
         self._control: Any = None
+        self._scheduling: tuple[int, Any] | None = None  # the thread's, before libfranka's
         self._ticks = 0
         self._late = 0
         self._last_time: float | None = None
@@ -221,8 +223,11 @@ class FrankaDriver:
         self._end_control()
 
     def close(self) -> None:
-        """Stop a motion still running, and drop the connection (libfranka keeps it open
-        while any of its objects lives, and a second connection to the arm hangs)."""
+        """Stop a motion still running, drop the connection (libfranka keeps it open while
+        any of its objects lives, and a second connection to the arm hangs), and give the
+        thread back the scheduling it had before the connection (libfranka raises it to
+        ``SCHED_FIFO`` at the highest priority, which every process the thread starts later
+        would inherit)."""
         if self._control is not None and self._robot is not None:
             # Already stopped by a reflex, or the connection is gone: nothing to stop.
             with contextlib.suppress(Exception):
@@ -230,6 +235,9 @@ class FrankaDriver:
         self._control = None
         self._robot = None
         gc.collect()
+        if self._scheduling is not None:
+            _set_scheduling(self._scheduling)
+            self._scheduling = None
 
     def health(self) -> DriverHealth:
         ticks = self._ticks
@@ -279,6 +287,8 @@ class FrankaDriver:
         """The connection, made on first use."""
         if self._robot is None:
             lib = self._lib
+            if self._scheduling is None:
+                self._scheduling = _scheduling()
             try:
                 self._robot = lib.Robot(self.host, lib.RealtimeConfig.kIgnore)
             except Exception as e:  # libfranka's NetworkException, IncompatibleVersionException
@@ -311,6 +321,22 @@ class FrankaDriver:
                 host=self.host,
             )
         return ArmError(f"libfranka refused while {doing}: {kind}: {text}", arm=self.name)
+
+
+def _scheduling() -> tuple[int, Any] | None:
+    """The calling thread's scheduling policy and parameters (``None`` where the system has
+    no such call)."""
+    if not hasattr(os, "sched_getscheduler"):
+        return None
+    return os.sched_getscheduler(0), os.sched_getparam(0)
+
+
+def _set_scheduling(scheduling: tuple[int, Any]) -> None:
+    """Give the calling thread ``scheduling`` back (lowering a thread's class is always
+    allowed)."""
+    policy, param = scheduling
+    if (os.sched_getscheduler(0), os.sched_getparam(0)) != (policy, param):
+        os.sched_setscheduler(0, policy, param)
 
 
 def _errors(errors: Any) -> tuple[str, ...]:
