@@ -688,7 +688,14 @@ other run by at most 2e-8."""
 
 REL = 1e-6
 """Floats of the other runs: within a relative 1e-6 of the stored ones (50 times the largest
-change another machine's arithmetic gave), and ``1e-12`` absolute about zero."""
+change another machine's arithmetic gave), or `ABS` absolute about zero."""
+
+ABS = 1e-10
+"""Absolute, for values near zero. The realistic campaign's runs go through 20-bit encoders
+(a count is 6e-6 rad, some 3 um at the tool), and its stored rows were written on the Python
+path: rerun on the compiled step built with FMA contraction, the default controller's band
+error of 2.8 um moves by 3e-12 m (1.1e-6 relative), its final tracking error by 9e-12 m; on
+the default build, every value of the rerun conditions moves by at most 2.2e-9 relative."""
 
 
 def _stored_rows(name):
@@ -735,7 +742,7 @@ def test_stored_rows_rerun_identically(name):
             if key in ("reason", "message"):  # words around the numbers compared below
                 continue
             if isinstance(old[key], float) and value is not None:
-                assert math.isclose(value, old[key], rel_tol=REL, abs_tol=1e-12), (*where, key)
+                assert math.isclose(value, old[key], rel_tol=REL, abs_tol=ABS), (*where, key)
             elif key == "success":
                 tie = _near(row["band_error_m"], band) or _near(row["tracking_error_m"], bound)
                 assert tie or value == old[key], where
