@@ -280,10 +280,10 @@ struct Log {
   }
 
   // The last row's hardware columns: what the sensing read, the torque the arm received.
-  void sensed(const Vec &q_read, const Vec &v_read, const Vec &applied) {
+  void sensed(const Devices::Row &q_read, const Devices::Row &v_read, const Vec &applied) {
     const long i = count - 1;
-    q_measured.row(i) = q_read.transpose();
-    v_measured.row(i) = v_read.transpose();
+    q_measured.row(i) = q_read;
+    v_measured.row(i) = v_read;
     tau_applied.row(i) = applied.transpose();
   }
 
@@ -755,7 +755,6 @@ class Realtime {
     x_d_ = x_d;
     long nz = c.nz;
     if (front.has_value()) {
-      if (nq != nv) refuse("Realtime", "the compiled front end needs an arm with nq == nv");
       set_front_end(*front);
       nz += front_.state_size;
     }

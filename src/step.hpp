@@ -290,8 +290,9 @@ struct Devices {
   // The torque on the arm over the next plant step of length h (0: the last sample's).
   Vec apply(double t, const Vec &q, const Vec &v, const Vec &target, double h, Plant &plant);
   // What the sensing read last, before the delay.
-  Vec read_q() const { return measured_q.row(instant - 1).transpose(); }
-  Vec read_v() const { return measured_v.row(instant - 1).transpose(); }
+  using Row = Eigen::Ref<const Eigen::RowVectorXd>;
+  Row read_q() const { return measured_q.row(instant - 1); }
+  Row read_v() const { return measured_v.row(instant - 1); }
 
   long saturation_events = 0, rate_limit_events = 0;
 

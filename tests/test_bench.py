@@ -335,7 +335,6 @@ def _locked_kb() -> int:
     return int(line.split()[1])
 
 
-@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no CPU affinity here")
 def test_the_process_settings_are_undone_even_on_error():
     before = os.sched_getaffinity(0)
     locked = _locked_kb()
@@ -380,7 +379,6 @@ def test_a_fifo_class_is_undone_even_on_error():
     assert (os.sched_getscheduler(0), os.sched_getparam(0)) == before
 
 
-@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no CPU affinity here")
 def test_a_loop_that_fails_leaves_the_process_as_it_was(monkeypatch):
     before = os.sched_getaffinity(0)
     locked = _locked_kb()
@@ -400,7 +398,13 @@ def test_a_loop_that_fails_leaves_the_process_as_it_was(monkeypatch):
     ("code", "law_error", "error", "words"),
     [
         (6, "singular", SingularConstraintError, "J2 is near singular"),
-        (6, "indefinite", IndefiniteModelError, "not positive definite at t = 0.25 s"),
+        # The Python step's message, with the tick's value as the smallest pivot.
+        (
+            6,
+            "indefinite",
+            IndefiniteModelError,
+            "not positive definite (smallest LDL^T pivot 1e+09)",
+        ),
         (6, "surface", SimulationDivergedError, "the law stopped (surface)"),
         (1, "", SimulationDivergedError, "non-finite state"),
         (2, "", SimulationDivergedError, "non-finite torque"),

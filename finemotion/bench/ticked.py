@@ -29,7 +29,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from finemotion._validation import FloatArray
-from finemotion.errors import FinemotionError, IndefiniteModelError, SimulationDivergedError
+from finemotion.drive import STOPS
+from finemotion.dynamics import indefinite_model_error
+from finemotion.errors import FinemotionError, SimulationDivergedError
 
 if TYPE_CHECKING:
     from finemotion.controllers.controller import Controller
@@ -42,7 +44,7 @@ Advance = Callable[
 ]
 """``advance(t, q, v, tau, h) -> (q, v)``: the compiled plant step (``CompiledRun.advance``)."""
 
-_READING, _COMMAND, _BAND, _TRACKING, _SPEED, _LAW, _END = range(1, 8)  # Realtime's stop codes
+_LAW = STOPS.index("law")
 
 
 class TickedControl:
@@ -97,17 +99,13 @@ class TickedControl:
             if constraint is not None:
                 return constraint.singular_error(q, value)
         if code == _LAW and realtime.law_error == "indefinite":
-            return IndefiniteModelError(
-                f"the model's mass matrix is not positive definite at t = {t:.6g} s: its "
-                "parameters (a controller's estimate) are not a physical arm",
-                q=q.copy(),
-                pivots=None,
-            )
+            # The tick's value is the smallest LDL^T pivot, the one the message names.
+            return indefinite_model_error(q, np.array([value]))
         reason = {
-            _READING: "non-finite state",
-            _COMMAND: "non-finite torque",
-            _END: "past the last tick",
-        }.get(code, f"the law stopped ({realtime.law_error})")
+            "non_finite_reading": "non-finite state",
+            "non_finite_command": "non-finite torque",
+            "end": "past the last tick",
+        }.get(STOPS[code], f"the law stopped ({realtime.law_error})")
         return SimulationDivergedError(
             f"the compiled step stopped at t = {t:.6g} s: {reason}", time=t, reason=reason
         )
